@@ -1,0 +1,279 @@
+"""The one typed configuration of hexapod_hormone (MODEL.md §1-6).
+
+Every tunable number of the package is a field here, with its description and allowed range or
+choices as field metadata. The YAML file in ``config/`` is a ROS 2 parameters file: shared keys
+under ``/**: ros__parameters`` as nested mappings, which flatten to the dotted ROS parameter names
+(``hormone.alpha``). The nodes declare their ROS parameters from this metadata, and the experiment
+runner reads the same file, so no constant is written twice.
+"""
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from .legs import parse_legs
+
+
+def _f(default, desc, lo=None, hi=None, choices=None):
+    """A config field with its description and range (inclusive) or choices as metadata."""
+    return field(default=default, metadata={'desc': desc, 'range': (lo, hi), 'choices': choices})
+
+
+@dataclass(frozen=True)
+class CpgConfig:
+    """Module I (SO(2) oscillator, MODEL.md §2) and module II (PCPG, §3)."""
+
+    self_weight: float = _f(1.4, 'SO(2) self-connection weight w11 = w22', 0.5, 3.0)
+    cross_weight: float = _f(0.18, 'SO(2) cross weight; w12 = -w21 = cross_weight + MI', 0.0, 1.0)
+    bias: float = _f(0.0, 'SO(2) neuron bias b (0.01 in teaching code)', -0.1, 0.1)
+    pcpg_threshold: float = _f(0.85, 'PCPG: output o_k >= threshold counts as the up state', 0.0, 0.99)
+    pcpg_initial_up: int = _f(19, 'PCPG: nominal up-phase length before one is measured (steps)', 1, 1000)
+    pcpg_initial_down: int = _f(88, 'PCPG: nominal down-phase length before one is measured (steps)', 1, 1000)
+    mapping: str = _f('amosii', 'motor mapping: AMOSIIv2 angle ranges or the teaching-code fallback',
+                      choices=('amosii', 'teaching'))
+
+
+@dataclass(frozen=True)
+class HormoneConfig:
+    """The gland: stimulus H_G, concentration H_C and binding H_R (MODEL.md §4, Eqs. 1-4)."""
+
+    alpha: float = _f(0.219, 'stimulation rate alpha of Eqs. 1-2', 0.0, 1.0)
+    beta: float = _f(0.2185, 'decay beta: clearance fraction or retention factor (Eqs. 1-2)', 0.0, 1.0)
+    gamma: float = _f(0.0005, 'binding rate gamma_i of Eq. 3 (all legs)', 0.0, 1.0)
+    decay_convention: str = _f('clearance', 'clearance: H -= beta*H (default); retention: literal Eq. 1',
+                               choices=('clearance', 'retention'))
+    window: int = _f(50, 'stimulus window: control steps of the contact/CTr correlation', 2, 10000)
+    contact_signal: str = _f('force', 'gland input: raw contact force or thresholded 0/1 contact',
+                             choices=('force', 'binary'))
+    contact_threshold: float = _f(2.0, 'binary contact: force above this is contact (N)', 0.0, 1000.0)
+    stimulus_reduction: str = _f('mean', 'H_G from per-leg |r|: mean over legs, or sum clipped to 1',
+                                 choices=('mean', 'sum'))
+    mi_gain: float = _f(0.17, 'Eq. 4 gain: MI = mi_gain*H_C + mi_offset', 0.0, 1.0)
+    mi_offset: float = _f(0.02, 'Eq. 4 offset', 0.0, 1.0)
+    mi_min: float = _f(0.02, 'lower clip of MI', 0.0, 1.0)
+    mi_max: float = _f(0.19, 'upper clip of MI', 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class ReceptorConfig:
+    """iAHM receptor schedule (MODEL.md §4); AHM always uses 'always'."""
+
+    schedule: str = _f('round_robin', 'iAHM receptor schedule', choices=('round_robin', 'staggered', 'always'))
+    slot_steps: int = _f(20, 'control steps per receptor slot (20 = 2 s)', 1, 10000)
+
+
+@dataclass(frozen=True)
+class TripodConfig:
+    """Baseline: the same CPGs phase-locked to a tripod at a constant MI, no hormone."""
+
+    frequency_input: float = _f(0.1, 'constant MI of the tripod baseline', 0.02, 0.19)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """PyBullet world (MODEL.md §5)."""
+
+    substeps: int = _f(24, 'physics steps per control step (24 at 0.1 s = 1/240 s)', 1, 1000)
+    solver_iterations: int = _f(50, 'PyBullet constraint solver iterations', 1, 1000)
+    foot_friction: float = _f(1.5, 'lateral friction of the rubber feet', 0.0, 10.0)
+    ground_friction: float = _f(1.0, 'lateral friction of the ground plane', 0.0, 10.0)
+    settle_time: float = _f(1.0, 'hold the stance posture this long before t = 0 (s)', 0.0, 10.0)
+    gui: bool = _f(False, 'open the PyBullet GUI window instead of running headless')
+    heading_jitter_deg: float = _f(0.0, 'seeded uniform jitter of the start heading (+- deg)', 0.0, 45.0)
+    motor_noise_rad: float = _f(0.0, 'seeded Gaussian noise SD added to each joint target (rad)', 0.0, 0.5)
+    contact_noise_n: float = _f(0.0, 'seeded Gaussian noise SD added to each foot contact (N)', 0.0, 50.0)
+
+
+@dataclass(frozen=True)
+class DamageConfig:
+    """Disabled legs (MODEL.md §6)."""
+
+    mode: str = _f('lifted', 'how a disabled leg behaves', choices=('lifted', 'limp', 'locked'))
+    schedule: str = _f('', 'timed damage, "T:LEGS;T:LEGS" (e.g. "90:R2,L3"; "T:" restores all)')
+
+
+@dataclass(frozen=True)
+class Config:
+    """Every parameter of the model, the world and the run."""
+
+    mechanism: str = _f('iahm', 'hormone mechanism (tripod: fixed-MI baseline, no hormone)',
+                        choices=('ahm', 'iahm', 'tripod'))
+    timing: str = _f('lockstep', 'ROS graph timing: lockstep (deterministic) or realtime',
+                     choices=('lockstep', 'realtime'))
+    control_period: float = _f(0.1, 'control step dt_c (s)', 0.01, 1.0)
+    seed: int = _f(0, 'seed of the run (noise, jitter)', 0, 2**31 - 1)
+    cpg: CpgConfig = field(default_factory=CpgConfig)
+    hormone: HormoneConfig = field(default_factory=HormoneConfig)
+    receptors: ReceptorConfig = field(default_factory=ReceptorConfig)
+    tripod: TripodConfig = field(default_factory=TripodConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+    damage: DamageConfig = field(default_factory=DamageConfig)
+
+    def __post_init__(self):
+        _validate(self)
+
+    @property
+    def physics_dt(self):
+        """Physics step (s) = control period / substeps."""
+        return self.control_period / self.sim.substeps
+
+    @property
+    def receptor_schedule(self):
+        """The schedule in force: 'always' for AHM and the tripod, else the configured one."""
+        return self.receptors.schedule if self.mechanism == 'iahm' else 'always'
+
+    def to_flat(self):
+        """All parameters as ``{'hormone.alpha': 0.219, ...}`` (the ROS parameter names)."""
+        return dict(_flatten(self))
+
+    def replace(self, overrides):
+        """A new validated config with ``{'dotted.key': value}`` applied; unknown keys are refused."""
+        flat = self.to_flat()
+        for key, value in overrides.items():
+            if key not in flat:
+                raise ValueError(f'unknown config key {key!r}; known keys: {", ".join(sorted(flat))}')
+            flat[key] = value
+        return from_flat(flat)
+
+
+SECTIONS = {'cpg': CpgConfig, 'hormone': HormoneConfig, 'receptors': ReceptorConfig,
+            'tripod': TripodConfig, 'sim': SimConfig, 'damage': DamageConfig}
+
+
+def _flatten(obj, prefix=''):
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            yield from _flatten(value, prefix + f.name + '.')
+        else:
+            yield prefix + f.name, value
+
+
+def field_specs():
+    """``{dotted_key: (type, default, description, (lo, hi), choices)}`` for every leaf field."""
+    specs = {}
+    for top in dataclasses.fields(Config):
+        if top.name in SECTIONS:
+            for f in dataclasses.fields(SECTIONS[top.name]):
+                specs[f'{top.name}.{f.name}'] = _spec(f)
+        else:
+            specs[top.name] = _spec(top)
+    return specs
+
+
+def _spec(f):
+    kind = {'float': float, 'int': int, 'str': str, 'bool': bool}[f.type if isinstance(f.type, str)
+                                                                  else f.type.__name__]
+    return kind, f.default, f.metadata['desc'], f.metadata['range'], f.metadata['choices']
+
+
+def coerce(key, value, kind):
+    """Convert ``value`` to the field type ``kind`` or raise ``ValueError`` naming the key."""
+    if kind is bool and isinstance(value, bool):
+        return value
+    if kind is float and isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    if kind is int and isinstance(value, int) and not isinstance(value, bool):
+        return value
+    if kind is str and isinstance(value, str):
+        return value
+    raise ValueError(f'{key}: {value!r} has type {type(value).__name__}, expected {kind.__name__}')
+
+
+def _validate(cfg):
+    specs = field_specs()
+    flat = cfg.to_flat()
+    for key, (kind, _, _, (lo, hi), choices) in specs.items():
+        value = coerce(key, flat[key], kind)
+        if kind is float and not math.isfinite(value):
+            raise ValueError(f'{key}: {value!r} is not a finite number')
+        if choices is not None and value not in choices:
+            raise ValueError(f'{key}: {value!r} is not one of {", ".join(choices)}')
+        if lo is not None and not lo <= value <= hi:
+            raise ValueError(f'{key}: {value!r} is out of range [{lo}, {hi}]')
+    h = cfg.hormone
+    if h.mi_min > h.mi_max:
+        raise ValueError(f'hormone.mi_min {h.mi_min} must not exceed hormone.mi_max {h.mi_max}')
+    parse_schedule(cfg.damage.schedule)
+
+
+def parse_schedule(text):
+    """Parse ``damage.schedule`` ``"90:R2,L3; 200:"`` into ``[(90.0, ('L3', 'R2')), (200.0, ())]``.
+
+    Each entry sets the disabled legs from time T on (an empty list restores all legs); times must be
+    non-negative and strictly increasing.
+    """
+    entries = []
+    for part in (p.strip() for p in text.split(';')):
+        if not part:
+            continue
+        time_text, sep, legs_text = part.partition(':')
+        if not sep:
+            raise ValueError(f'damage.schedule: entry {part!r} is not of the form "T:LEGS"')
+        try:
+            t = float(time_text)
+        except ValueError:
+            raise ValueError(f'damage.schedule: time {time_text!r} in {part!r} is not a number') from None
+        if not math.isfinite(t) or t < 0 or (entries and t <= entries[-1][0]):
+            raise ValueError(f'damage.schedule: time {t} must be finite, >= 0 and increasing')
+        try:
+            legs = parse_legs(legs_text)
+        except ValueError as exc:
+            raise ValueError(f'damage.schedule: {exc}') from None
+        entries.append((t, legs))
+    return entries
+
+
+def from_flat(flat):
+    """Build a validated :class:`Config` from dotted keys; unknown keys and bad values are refused."""
+    specs = field_specs()
+    unknown = sorted(set(flat) - set(specs))
+    if unknown:
+        raise ValueError(f'unknown config key(s) {", ".join(unknown)}; known keys: {", ".join(sorted(specs))}')
+    top, sections = {}, {name: {} for name in SECTIONS}
+    for key, value in flat.items():
+        value = coerce(key, value, specs[key][0])
+        section, _, name = key.partition('.')
+        if name:
+            sections[section][name] = value
+        else:
+            top[key] = value
+    return Config(**top, **{name: SECTIONS[name](**kw) for name, kw in sections.items()})
+
+
+def flatten_mapping(mapping, prefix=''):
+    """Nested YAML mapping to dotted keys (``{'hormone': {'alpha': 1}}`` -> ``{'hormone.alpha': 1}``)."""
+    flat = {}
+    for key, value in mapping.items():
+        if isinstance(value, dict):
+            flat.update(flatten_mapping(value, f'{prefix}{key}.'))
+        else:
+            flat[f'{prefix}{key}'] = value
+    return flat
+
+
+def default_config_path():
+    """``config/hexapod.yaml`` of the source tree or of the installed package share directory."""
+    from .paths import share_file
+    return share_file('config', 'hexapod.yaml')
+
+
+def load_config(path=None, overrides=None):
+    """Load the ROS parameters YAML at ``path`` (default: the shipped one): its ``/**`` section.
+
+    Node-specific sections (``hexapod_sim:`` ...) hold only ROS-side keys and are not read here.
+    """
+    path = Path(path) if path is not None else default_config_path()
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ValueError(f'cannot read config {path}: {exc}') from None
+    try:
+        params = doc['/**']['ros__parameters']
+    except (TypeError, KeyError):
+        raise ValueError(f'config {path}: expected a ROS parameters file with "/**: ros__parameters:"') from None
+    flat = flatten_mapping(params or {})
+    flat.update(overrides or {})
+    return from_flat(flat)

@@ -1,0 +1,99 @@
+"""The hormone gland: stimulus H_G, concentration H_C, binding H_R and the MI map (MODEL.md §4).
+
+Paper equations: (1) AHM  H_C(t) = beta*H_C(t-1) + alpha*H_G(t);
+(2) iAHM  H_C(t) = beta*H_C(t-1) + alpha*H_G(t) - H_R(t);  (3) H_R(t) = sum_i gamma_i*Receptor_i(t);
+(4) MI = 0.17*H_C(t) + 0.02. Readings chosen where the paper is silent are config options.
+"""
+import numpy as np
+
+from .legs import NUM_LEGS
+
+# A window whose summed squared deviation is below this is flat: its correlation is defined as 0.
+FLAT_VARIANCE = 1e-12
+
+
+def frequency_input(concentration, config):
+    """Eq. 4: MI = mi_gain*H_C + mi_offset, clipped to [mi_min, mi_max]."""
+    return min(max(config.mi_gain * concentration + config.mi_offset, config.mi_min), config.mi_max)
+
+
+def abs_pearson(x, y):
+    """Per-column |Pearson correlation| of ``x`` and ``y`` (shape (n, legs)); 0 where a variance is 0."""
+    dx = x - x.mean(axis=0)
+    dy = y - y.mean(axis=0)
+    sxx = np.einsum('ij,ij->j', dx, dx)
+    syy = np.einsum('ij,ij->j', dy, dy)
+    sxy = np.einsum('ij,ij->j', dx, dy)
+    flat = (sxx <= FLAT_VARIANCE) | (syy <= FLAT_VARIANCE)
+    r = np.abs(sxy) / np.sqrt(np.where(flat, 1.0, sxx * syy))
+    return np.where(flat, 0.0, np.minimum(r, 1.0))
+
+
+def concentration_step(previous, stimulus, bound, config, binding_on=True):
+    """One step of Eq. 1 / Eq. 2, with H_R = gamma*H_C(t-1)*sum_i R_i (Eq. 3); returns (H_C, H_R).
+
+    clearance (default): H_C = clip01(H - beta*H + alpha*H_G - H_R);
+    retention (literal Eq. 1/2): H_C = clip01(beta*H + alpha*H_G - H_R). AHM: no H_R term.
+    """
+    binding = config.gamma * previous * bound if binding_on else 0.0
+    kept = previous - config.beta * previous if config.decay_convention == 'clearance' else config.beta * previous
+    return min(max(kept + config.alpha * stimulus - binding, 0.0), 1.0), binding
+
+
+class HormoneGland:
+    """The gland of one robot.
+
+    Each :meth:`update` takes the foot contacts measured while the previous commands were applied,
+    those commands' CTr targets, and the receptors that were bound during that step, and returns
+    the new concentration H_C(t). The stimulus pairs each leg's contact with the CTr command that
+    produced it over the last ``window`` steps (zero-padded at start). The CTr *target angle* is used;
+    it is an affine function of the CTr pre-motor output, so |r| is the same.
+    """
+
+    def __init__(self, config, mechanism):
+        self.config = config
+        self.binding_on = mechanism == 'iahm'
+        self.reset()
+
+    def reset(self):
+        """Back to H_C(0) = 0 with an all-zero window."""
+        self._contacts = np.zeros((self.config.window, NUM_LEGS))
+        self._commands = np.zeros((self.config.window, NUM_LEGS))
+        self._next = 0
+        self.correlations = np.zeros(NUM_LEGS)
+        self.concentration = 0.0
+        self.stimulus = 0.0
+        self.binding = 0.0
+
+    def contact_signal(self, contacts):
+        """Raw force, or 0/1 contact above ``contact_threshold`` (option ``contact_signal``)."""
+        contacts = np.asarray(contacts, dtype=float)
+        if self.config.contact_signal == 'binary':
+            return (contacts > self.config.contact_threshold).astype(float)
+        return contacts
+
+    def update(self, contacts, ctr_commands=None, receptors=None, enabled=None):
+        """Advance one control step; returns H_C(t).
+
+        ``ctr_commands`` None (the first step, no command applied yet) records no sample.
+        ``receptors`` None means none bound. A disabled leg's contact counts as 0 (MODEL.md §4).
+        """
+        signal = self.contact_signal(contacts)
+        if enabled is not None:
+            signal = np.where(np.asarray(enabled, dtype=bool), signal, 0.0)
+        if ctr_commands is not None:
+            self._contacts[self._next] = signal
+            self._commands[self._next] = ctr_commands
+            self._next = (self._next + 1) % self.config.window
+        self.stimulus = self._stimulus()
+        bound = 0.0 if receptors is None else float(np.count_nonzero(receptors))
+        self.concentration, self.binding = concentration_step(self.concentration, self.stimulus, bound,
+                                                              self.config, self.binding_on)
+        return self.concentration
+
+    def _stimulus(self):
+        """H_G(t): mean (or clipped sum) over legs of |r(contact_i, CTr_i)| over the window."""
+        self.correlations = abs_pearson(self._contacts, self._commands)
+        if self.config.stimulus_reduction == 'sum':
+            return float(min(self.correlations.sum(), 1.0))
+        return float(self.correlations.mean())

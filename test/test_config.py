@@ -1,0 +1,64 @@
+"""The typed configuration: the shipped YAML loads, and every kind of bad value is refused."""
+import pytest
+import yaml
+
+from hexapod_hormone.core.config import Config, field_specs, load_config, parse_schedule
+from hexapod_hormone.core.paths import share_file
+
+
+def test_shipped_yaml_loads_and_equals_the_dataclass_defaults():
+    assert load_config() == Config()
+
+
+def test_shipped_yaml_lists_every_parameter_exactly_once():
+    doc = yaml.safe_load(share_file('config', 'hexapod.yaml').read_text())
+    from hexapod_hormone.core.config import flatten_mapping
+    assert set(flatten_mapping(doc['/**']['ros__parameters'])) == set(field_specs())
+
+
+@pytest.mark.parametrize('key,value,message', [
+    ('hormone.alpha', 1.5, r'hormone.alpha: 1.5 is out of range \[0.0, 1.0\]'),
+    ('hormone.window', 1, r'hormone.window: 1 is out of range'),
+    ('hormone.window', 'fifty', r"hormone.window: 'fifty' has type str, expected int"),
+    ('hormone.gamma', float('nan'), r'hormone.gamma: nan is not a finite number'),
+    ('mechanism', 'ahm2', r"mechanism: 'ahm2' is not one of ahm, iahm, tripod"),
+    ('hormone.decay_convention', 'linear', r"not one of clearance, retention"),
+    ('sim.gui', 1, r'sim.gui: 1 has type int, expected bool'),
+    ('damage.schedule', '90:R9', r"unknown leg 'R9'"),
+    ('damage.schedule', '90:R2;80:L3', r'must be finite, >= 0 and increasing'),
+    ('damage.schedule', 'R2', r'is not of the form "T:LEGS"'),
+    ('hormone.mi_min', 0.5, r'mi_min 0.5 must not exceed hormone.mi_max 0.19'),
+    ('no.such_key', 1, r"unknown config key 'no.such_key'"),
+])
+def test_bad_value_is_refused_with_a_message_naming_key_and_value(key, value, message):
+    with pytest.raises(ValueError, match=message):
+        Config().replace({key: value})
+
+
+def test_integer_is_accepted_for_a_float_key():
+    assert Config().replace({'hormone.alpha': 0}).hormone.alpha == 0.0
+
+
+def test_unknown_key_in_a_yaml_file_is_refused(tmp_path):
+    path = tmp_path / 'bad.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    hormone:\n      alpah: 0.2\n')
+    with pytest.raises(ValueError, match=r"unknown config key\(s\) hormone.alpah"):
+        load_config(path)
+
+
+def test_file_that_is_not_a_parameters_file_is_refused(tmp_path):
+    path = tmp_path / 'bad.yaml'
+    path.write_text('mechanism: ahm\n')
+    with pytest.raises(ValueError, match='expected a ROS parameters file'):
+        load_config(path)
+
+
+def test_schedule_parses_into_times_and_canonical_leg_order():
+    assert parse_schedule('90:R2,L3; 200:') == [(90.0, ('L3', 'R2')), (200.0, ())]
+
+
+def test_derived_values():
+    config = Config(mechanism='ahm')
+    assert config.physics_dt == pytest.approx(0.1 / 24)
+    assert config.receptor_schedule == 'always'
+    assert Config(mechanism='iahm').receptor_schedule == 'round_robin'
