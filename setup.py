@@ -28,6 +28,7 @@ setup(
             'cpg_node = hexapod_hormone.nodes.cpg_node:main',
             'hormone_node = hexapod_hormone.nodes.hormone_node:main',
             'damage_injector = hexapod_hormone.nodes.damage_injector:main',
+            'recorder = hexapod_hormone.nodes.recorder:main',
             'experiments = hexapod_hormone.experiments.cli:main',
         ],
     },

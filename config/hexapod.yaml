@@ -4,6 +4,7 @@
 # (with descriptions) in hexapod_hormone/core/config.py; an unknown key or bad value is refused.
 /**:
   ros__parameters:
+    use_sim_time: true         # every node follows the simulator's /clock
     mechanism: iahm            # ahm | iahm | tripod
     timing: lockstep           # lockstep | realtime
     control_period: 0.1        # s (MODEL.md §1: 10 Hz)
@@ -39,11 +40,21 @@
       solver_iterations: 50
       foot_friction: 1.5
       ground_friction: 1.0
+      foot_stiffness: 30000.0  # N/m, soft rubber feet (0 = rigid contact)
+      foot_damping: 300.0      # N s/m
+      merge_fixed_links: true  # urdf/hexapod_merged.urdf (fixed links folded in) instead of hexapod.urdf
       settle_time: 1.0
-      gui: false
       heading_jitter_deg: 0.0
       motor_noise_rad: 0.0
       contact_noise_n: 0.0
     damage:
-      mode: lifted             # lifted | limp | locked
-      schedule: ""             # e.g. "90:R2,L3" (disable R2 and L3 at t = 90 s)
+      mode: lifted             # lifted | limp | locked (set at start, shared by sim and injector)
+
+hexapod_sim:
+  ros__parameters:
+    gui: false                 # true opens the PyBullet window
+
+damage_injector:
+  ros__parameters:
+    damage:
+      schedule: ""             # timed damage, e.g. "90:R2,L3" (disable R2 and L3 at t = 90 s)

@@ -28,6 +28,6 @@ rm -f "$stamp"
 pipq install --upgrade pip
 pipq install -r "$req"
 pipq install --no-deps --no-build-isolation -e "$here"
-"$venv/bin/python" -c "import rclpy, pybullet, numpy, yaml, matplotlib" >/dev/null
+"$venv/bin/python" -c "import rclpy, pybullet, numpy, yaml, matplotlib" >/dev/null 2>&1
 echo "$want" > "$stamp"
 echo "setup.sh: done. Activate with: source $venv/bin/activate"

@@ -2,7 +2,7 @@
 import pytest
 import yaml
 
-from hexapod_hormone.core.config import Config, field_specs, load_config, parse_schedule
+from hexapod_hormone.core.config import Config, field_specs, flatten_mapping, load_config, parse_schedule
 from hexapod_hormone.core.paths import share_file
 
 
@@ -12,8 +12,8 @@ def test_shipped_yaml_loads_and_equals_the_dataclass_defaults():
 
 def test_shipped_yaml_lists_every_parameter_exactly_once():
     doc = yaml.safe_load(share_file('config', 'hexapod.yaml').read_text())
-    from hexapod_hormone.core.config import flatten_mapping
-    assert set(flatten_mapping(doc['/**']['ros__parameters'])) == set(field_specs())
+    keys = [key for section in doc.values() for key in flatten_mapping(section['ros__parameters'])]
+    assert sorted(keys) == sorted([*field_specs(), 'use_sim_time'])
 
 
 @pytest.mark.parametrize('key,value,message', [
@@ -23,7 +23,7 @@ def test_shipped_yaml_lists_every_parameter_exactly_once():
     ('hormone.gamma', float('nan'), r'hormone.gamma: nan is not a finite number'),
     ('mechanism', 'ahm2', r"mechanism: 'ahm2' is not one of ahm, iahm, tripod"),
     ('hormone.decay_convention', 'linear', r"not one of clearance, retention"),
-    ('sim.gui', 1, r'sim.gui: 1 has type int, expected bool'),
+    ('gui', 1, r'gui: 1 has type int, expected bool'),
     ('damage.schedule', '90:R9', r"unknown leg 'R9'"),
     ('damage.schedule', '90:R2;80:L3', r'must be finite, >= 0 and increasing'),
     ('damage.schedule', 'R2', r'is not of the form "T:LEGS"'),

@@ -79,8 +79,12 @@ class SimConfig:
     solver_iterations: int = _f(50, 'PyBullet constraint solver iterations', 1, 1000)
     foot_friction: float = _f(1.5, 'lateral friction of the rubber feet', 0.0, 10.0)
     ground_friction: float = _f(1.0, 'lateral friction of the ground plane', 0.0, 10.0)
+    foot_stiffness: float = _f(3.0e4, 'foot-ground contact stiffness (rubber feet, N/m); 0 = rigid contact',
+                               0.0, 1.0e7)
+    foot_damping: float = _f(300.0, 'foot-ground contact damping (N s/m), used with foot_stiffness', 0.0, 1.0e5)
+    merge_fixed_links: bool = _f(True, 'load the URDF with fixed links (shoulders, feet) merged into their '
+                                 'parents (faster; same masses and inertias)')
     settle_time: float = _f(1.0, 'hold the stance posture this long before t = 0 (s)', 0.0, 10.0)
-    gui: bool = _f(False, 'open the PyBullet GUI window instead of running headless')
     heading_jitter_deg: float = _f(0.0, 'seeded uniform jitter of the start heading (+- deg)', 0.0, 45.0)
     motor_noise_rad: float = _f(0.0, 'seeded Gaussian noise SD added to each joint target (rad)', 0.0, 0.5)
     contact_noise_n: float = _f(0.0, 'seeded Gaussian noise SD added to each foot contact (N)', 0.0, 50.0)
@@ -104,6 +108,7 @@ class Config:
                      choices=('lockstep', 'realtime'))
     control_period: float = _f(0.1, 'control step dt_c (s)', 0.01, 1.0)
     seed: int = _f(0, 'seed of the run (noise, jitter)', 0, 2**31 - 1)
+    gui: bool = _f(False, 'open the PyBullet GUI window instead of running headless')
     cpg: CpgConfig = field(default_factory=CpgConfig)
     hormone: HormoneConfig = field(default_factory=HormoneConfig)
     receptors: ReceptorConfig = field(default_factory=ReceptorConfig)
@@ -260,20 +265,95 @@ def default_config_path():
     return share_file('config', 'hexapod.yaml')
 
 
-def load_config(path=None, overrides=None):
-    """Load the ROS parameters YAML at ``path`` (default: the shipped one): its ``/**`` section.
+# Standard ROS node parameters that may stand in the file; they are not model parameters.
+ROS_NODE_KEYS = ('use_sim_time',)
 
-    Node-specific sections (``hexapod_sim:`` ...) hold only ROS-side keys and are not read here.
+
+def load_config(path=None, overrides=None):
+    """Load the ROS parameters YAML at ``path`` (default: the shipped one), then ``overrides``.
+
+    The file has shared keys under ``/**`` and node keys under node names (``hexapod_sim``, ...);
+    all of them are keys of the one :class:`Config`, merged in file order.
     """
     path = Path(path) if path is not None else default_config_path()
     try:
         doc = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as exc:
         raise ValueError(f'cannot read config {path}: {exc}') from None
-    try:
-        params = doc['/**']['ros__parameters']
-    except (TypeError, KeyError):
-        raise ValueError(f'config {path}: expected a ROS parameters file with "/**: ros__parameters:"') from None
-    flat = flatten_mapping(params or {})
+    if not isinstance(doc, dict) or not isinstance(doc.get('/**'), dict) or 'ros__parameters' not in doc['/**']:
+        raise ValueError(f'config {path}: expected a ROS parameters file with "/**: ros__parameters:"')
+    flat = {}
+    for node, section in doc.items():
+        if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
+            for key in ROS_NODE_KEYS:
+                section['ros__parameters'].pop(key, None)
+        if not isinstance(section, dict) or set(section) != {'ros__parameters'}:
+            raise ValueError(f'config {path}: section {node!r} must hold exactly "ros__parameters:"')
+        flat.update(flatten_mapping(section['ros__parameters'] or {}))
     flat.update(overrides or {})
     return from_flat(flat)
+
+
+def parse_value(key, text):
+    """A command-line ``key=value`` string converted to the type of config key ``key``."""
+    specs = field_specs()
+    if key not in specs:
+        raise ValueError(f'unknown config key {key!r}; known keys: {", ".join(sorted(specs))}')
+    kind = specs[key][0]
+    if kind is bool:
+        if text.lower() not in ('true', 'false'):
+            raise ValueError(f'{key}: {text!r} is not true or false')
+        return text.lower() == 'true'
+    try:
+        return kind(text)
+    except ValueError:
+        raise ValueError(f'{key}: {text!r} is not a valid {kind.__name__}') from None
+
+
+def write_params_file(source, target, overrides):
+    """Copy the parameters file ``source`` to ``target`` with ``overrides`` set where each key lives
+    (its node section if it has one there, else ``/**``); the result is validated first."""
+    doc = yaml.safe_load(Path(source).read_text())
+    config = load_config(source, overrides)  # refuses bad keys and values before anything is written
+    for key in overrides:
+        section = next((node for node, body in doc.items()
+                        if key in flatten_mapping(body['ros__parameters'] or {})), '/**')
+        node = doc[section]['ros__parameters']
+        *parents, leaf = key.split('.')
+        for name in parents:
+            node = node.setdefault(name, {})
+        node[leaf] = config.to_flat()[key]
+    Path(target).write_text(yaml.safe_dump(doc, sort_keys=False))
+    return config
+
+
+def main(argv=None):
+    """``python -m hexapod_hormone.core.config [--config F] [--write OUT] [--set key=value ...]``:
+    validate a parameters file with overrides; with ``--write``, write the merged file."""
+    import argparse
+    import sys
+    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser.add_argument('--config', default=None, help='parameters file (default: the shipped one)')
+    parser.add_argument('--write', default=None, help='write the merged parameters file here')
+    parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE')
+    options = parser.parse_args(argv)
+    try:
+        overrides = {}
+        for item in options.set:
+            key, sep, text = item.partition('=')
+            if not sep:
+                raise ValueError(f'--set {item!r} is not KEY=VALUE')
+            overrides[key] = parse_value(key, text)
+        source = options.config or default_config_path()
+        if options.write:
+            write_params_file(source, options.write, overrides)
+        else:
+            load_config(source, overrides)
+    except (ValueError, OSError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,75 @@
+"""``cpg_node``: one leg's CPG and hormone receptor as node ``cpg_<LEG>`` (parameter ``leg``).
+
+On every ``/hormone/concentration`` sample (one per control step) the leg's receptor binds or
+holds (MI_i), the CPG steps once, and the node publishes the leg's ``joint_command``,
+``frequency_input`` and ``receptor``. The step index counts samples; a node started mid-run takes
+it from ``/clock``; a backward clock jump (simulator reset) restarts the leg.
+"""
+from rclpy.clock import JumpThreshold
+from rclpy.duration import Duration
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64
+
+from ..core.controller import LegController
+from ..core.legs import LEGS, joint_names
+from . import interface as ifc
+from .entry import read_string_parameter, run
+from .params import ConfigParameters, StartupError
+
+LEG_DESCRIPTION = f'which leg this node drives (required): one of {", ".join(LEGS)}'
+BACKWARD_JUMP = JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1), on_clock_change=True)
+
+
+class CpgNode(Node):
+    """One leg's controller."""
+
+    def __init__(self, leg):
+        if leg not in LEGS:
+            raise StartupError(f'parameter leg: {leg!r} is not one of {", ".join(LEGS)} (use -p leg:=L1)')
+        super().__init__(ifc.cpg_node_name(leg))
+        from rcl_interfaces.msg import ParameterDescriptor
+        self.declare_parameter('leg', leg, ParameterDescriptor(description=LEG_DESCRIPTION, read_only=True))
+        self.leg = leg
+        self.params = ConfigParameters(self, ('mechanism', 'control_period', 'cpg.', 'receptors.', 'tripod.',
+                                              'hormone.mi_'), writable={'hormone.mi_gain', 'hormone.mi_offset'},
+                                       on_change=self._on_config)
+        self.controller = LegController(leg, self.params.config)
+        self.step = None
+        self.command_pub = self.create_publisher(JointState, ifc.leg_topic(leg, 'joint_command'), ifc.LATCHED)
+        self.mi_pub = self.create_publisher(Float64, ifc.leg_topic(leg, 'frequency_input'), ifc.LATCHED)
+        self.receptor_pub = self.create_publisher(Bool, ifc.leg_topic(leg, 'receptor'), ifc.LATCHED)
+        self.create_subscription(Float64, ifc.CONCENTRATION, self._on_concentration, ifc.LATCHED)
+        self.jump = self.get_clock().create_jump_callback(BACKWARD_JUMP, post_callback=self._on_time_jump)
+        self.get_logger().info(f'{leg}: {self.params.config.mechanism}, receptor schedule '
+                               f'{self.params.config.receptor_schedule}')
+
+    def _on_config(self, config, changed):
+        self.controller.receptor.hormone_config = config.hormone
+
+    def _on_time_jump(self, jump):
+        self.controller.reset()
+        self.step = None
+
+    def _on_concentration(self, msg):
+        if self.step is None:
+            self.step = round(self.get_clock().now().nanoseconds * 1e-9 / self.params.config.control_period)
+        targets = self.controller.step(self.step, msg.data)
+        self.step += 1
+        self.mi_pub.publish(Float64(data=float(self.controller.frequency_input)))
+        self.receptor_pub.publish(Bool(data=bool(self.controller.bound)))
+        command = JointState(name=list(joint_names(self.leg)), position=[float(v) for v in targets])
+        command.header.stamp = self.get_clock().now().to_msg()
+        self.command_pub.publish(command)
+
+
+def make_node():
+    return CpgNode(read_string_parameter('leg', LEG_DESCRIPTION))
+
+
+def main(args=None):
+    return run(make_node, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

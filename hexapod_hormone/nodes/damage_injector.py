@@ -1,0 +1,104 @@
+"""``damage_injector``: disable and restore legs, now (services) or on a timed schedule.
+
+Publishes the latched ``/hexapod/<LEG>/enabled`` that the simulator and the gland follow.
+``damage.schedule`` ("90:R2,L3") sets the disabled legs at those sim times; a service call
+changes the current set at once. ``damage.mode`` is shared with the simulator through the
+parameters file and fixed for the run.
+"""
+from rclpy.node import Node
+from std_msgs.msg import Bool
+from std_srvs.srv import SetBool, Trigger
+
+from ..core.config import parse_schedule
+from ..core.legs import LEGS
+from . import interface as ifc
+from .entry import run
+from .params import ConfigParameters
+
+
+class DamageInjector(Node):
+    """The damage injector node."""
+
+    def __init__(self):
+        super().__init__(ifc.DAMAGE_NODE)
+        self.params = ConfigParameters(self, ('control_period', 'damage.'), writable={'damage.schedule'},
+                                       on_change=self._on_config)
+        self.disabled = set()
+        self.pubs = {leg: self.create_publisher(Bool, ifc.leg_topic(leg, 'enabled'), ifc.LATCHED) for leg in LEGS}
+        for leg in LEGS:
+            self.create_service(SetBool, ifc.disable_service(leg),
+                                lambda req, resp, leg=leg: self._on_disable(leg, req, resp))
+        self.create_service(Trigger, ifc.RESTORE_ALL, self._on_restore_all)
+        self.create_service(Trigger, ifc.STATUS, self._on_status)
+        self._load_schedule(self.params.config.damage.schedule)
+        self.create_timer(self.params.config.control_period, self._on_timer)
+        self._publish_all()
+
+    @property
+    def mode(self):
+        return self.params.config.damage.mode
+
+    def _load_schedule(self, text):
+        """Keep the entries still ahead of the current sim time."""
+        now = self.get_clock().now().nanoseconds * 1e-9
+        self.schedule = [(t, legs) for t, legs in parse_schedule(text) if t >= now]
+        if self.schedule:
+            plan = '; '.join(f'{t:g} s: {",".join(legs) or "restore all"}' for t, legs in self.schedule)
+            self.get_logger().info(f'damage schedule ({self.mode}): {plan}')
+
+    def _on_config(self, config, changed):
+        self._load_schedule(config.damage.schedule)
+
+    def _on_timer(self):
+        now = self.get_clock().now().nanoseconds * 1e-9
+        while self.schedule and now >= self.schedule[0][0]:
+            t, legs = self.schedule.pop(0)
+            self._set(set(legs))
+            self.get_logger().info(f'scheduled at {t:g} s (now {now:.1f} s): {self._describe()}')
+
+    def _set(self, disabled):
+        changed = disabled ^ self.disabled
+        self.disabled = set(disabled)
+        for leg in LEGS:
+            if leg in changed:
+                self.pubs[leg].publish(Bool(data=leg not in self.disabled))
+
+    def _publish_all(self):
+        for leg in LEGS:
+            self.pubs[leg].publish(Bool(data=leg not in self.disabled))
+
+    def _describe(self):
+        legs = [leg for leg in LEGS if leg in self.disabled]
+        return f'disabled: {", ".join(legs) if legs else "none"}; mode: {self.mode}'
+
+    def _on_disable(self, leg, request, response):
+        want = bool(request.data)
+        was = leg in self.disabled
+        response.success = True
+        if want == was:
+            response.message = f'{leg} was already {"disabled" if was else "enabled"}; nothing changed'
+        else:
+            self._set(self.disabled | {leg} if want else self.disabled - {leg})
+            response.message = f'{leg} {"disabled (" + self.mode + ")" if want else "restored"}'
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_restore_all(self, request, response):
+        before = [leg for leg in LEGS if leg in self.disabled]
+        self._set(set())
+        response.success = True
+        response.message = f'restored {", ".join(before)}' if before else 'all legs were already enabled'
+        return response
+
+    def _on_status(self, request, response):
+        response.success = True
+        response.message = self._describe()
+        return response
+
+
+def main(args=None):
+    return run(DamageInjector, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

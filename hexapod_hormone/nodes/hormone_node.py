@@ -1,0 +1,109 @@
+"""``hormone_node``: the gland as node ``hormone_gland`` (MODEL.md §4).
+
+Once a step's six foot contacts have arrived (and, in lock-step, the six commands and receptor
+states of the step that produced them) the gland updates and publishes ``/hormone/concentration``,
+``/hormone/stimulus`` and ``/hormone/binding``. A backward clock jump (simulator reset) restarts it.
+"""
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64
+
+from ..core.hormone import HormoneGland
+from ..core.legs import LEGS, joint_names
+from . import interface as ifc
+from .cpg_node import BACKWARD_JUMP
+from .entry import run
+from .params import ConfigParameters
+
+LIVE_KEYS = {'hormone.alpha', 'hormone.beta', 'hormone.gamma', 'hormone.decay_convention',
+             'hormone.contact_signal', 'hormone.contact_threshold', 'hormone.stimulus_reduction'}
+
+
+class HormoneNode(Node):
+    """The gland node."""
+
+    def __init__(self):
+        super().__init__(ifc.GLAND_NODE)
+        self.params = ConfigParameters(self, ('mechanism', 'timing', 'control_period', 'hormone.'),
+                                       writable=LIVE_KEYS, on_change=self._on_config)
+        config = self.params.config
+        self.gland = HormoneGland(config.hormone, config.mechanism)
+        self.lockstep = config.timing == 'lockstep'
+        n = len(LEGS)
+        self.contacts, self.ctr, self.receptors = np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool)
+        self.enabled = np.ones(n, dtype=bool)
+        self._clear()
+        self.pubs = {name: self.create_publisher(Float64, topic, ifc.LATCHED) for name, topic in
+                     (('concentration', ifc.CONCENTRATION), ('stimulus', ifc.STIMULUS), ('binding', ifc.BINDING))}
+        for i, leg in enumerate(LEGS):
+            self.create_subscription(Float64, ifc.leg_topic(leg, 'foot_contact'),
+                                     lambda msg, i=i: self._on_contact(i, msg.data), ifc.LATCHED)
+            self.create_subscription(JointState, ifc.leg_topic(leg, 'joint_command'),
+                                     lambda msg, i=i, leg=leg: self._on_command(i, leg, msg), ifc.LATCHED)
+            self.create_subscription(Bool, ifc.leg_topic(leg, 'receptor'),
+                                     lambda msg, i=i: self._on_receptor(i, msg.data), ifc.LATCHED)
+            self.create_subscription(Bool, ifc.leg_topic(leg, 'enabled'),
+                                     lambda msg, i=i: self._on_enabled(i, msg.data), ifc.LATCHED)
+        self.jump = self.get_clock().create_jump_callback(BACKWARD_JUMP, post_callback=self._on_time_jump)
+
+    def _clear(self):
+        """Forget which inputs are fresh; ``commanded`` is False until a first command arrives."""
+        self.fresh_contact = set()
+        self.fresh_command = set()
+        self.fresh_receptor = set()
+        self.commanded = False
+
+    def _on_config(self, config, changed):
+        self.gland.config = config.hormone
+
+    def _on_time_jump(self, jump):
+        self.gland.reset()
+        self._clear()
+
+    def _on_contact(self, i, value):
+        self.contacts[i] = value
+        self.fresh_contact.add(i)
+        self._maybe_update()
+
+    def _on_command(self, i, leg, msg):
+        names = list(joint_names(leg))
+        if list(msg.name) != names or len(msg.position) != 3 or not np.isfinite(msg.position[1]):
+            self.get_logger().warn(f'ignored malformed joint_command of {leg}')
+            return
+        self.ctr[i] = msg.position[1]
+        self.fresh_command.add(i)
+        self.commanded = True
+        self._maybe_update()
+
+    def _on_receptor(self, i, bound):
+        self.receptors[i] = bound
+        self.fresh_receptor.add(i)
+        self._maybe_update()
+
+    def _on_enabled(self, i, enabled):
+        self.enabled[i] = enabled
+
+    def _maybe_update(self):
+        n = len(LEGS)
+        if len(self.fresh_contact) < n:
+            return
+        complete = len(self.fresh_command) == n and len(self.fresh_receptor) == n
+        if self.lockstep and self.commanded and not complete:
+            return  # this step's contacts arrived before the commands that produced them
+        commands = self.ctr.copy() if self.commanded else None
+        receptors = self.receptors.copy() if self.commanded else None
+        self.gland.update(self.contacts, commands, receptors, self.enabled)
+        self.fresh_contact.clear()
+        self.fresh_command.clear()
+        self.fresh_receptor.clear()
+        for name in ('stimulus', 'binding', 'concentration'):
+            self.pubs[name].publish(Float64(data=float(getattr(self.gland, name))))
+
+
+def main(args=None):
+    return run(HormoneNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,68 @@
+"""ROS parameters declared from the one Config (descriptions, ranges, choices) and validated.
+
+A node declares the config keys it uses; values come from ``--params-file`` / ``-p`` overrides.
+Start-up values and every later ``ros2 param set`` are validated by building a new Config: an
+invalid value is refused with the config's reason and never applied. Keys the node cannot change
+while running are read-only.
+"""
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+
+from ..core.config import Config, field_specs
+
+
+class StartupError(Exception):
+    """A node cannot start with the given parameters; the message says why."""
+
+
+def _descriptor(key, spec, writable):
+    kind, _, desc, (lo, hi), choices = spec
+    descriptor = ParameterDescriptor(name=key, description=desc, read_only=not writable)
+    if choices:
+        descriptor.additional_constraints = 'one of: ' + ', '.join(choices)
+    if kind is float and lo is not None:
+        descriptor.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
+    if kind is int and lo is not None:
+        descriptor.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+    return descriptor
+
+
+def select_keys(prefixes):
+    """Config keys equal to or below any of ``prefixes`` (``'hormone.'`` or ``'mechanism'``)."""
+    return [k for k in field_specs() if any(k == p or (p.endswith('.') and k.startswith(p)) for p in prefixes)]
+
+
+class ConfigParameters:
+    """The node's share of the Config as ROS parameters; ``config`` is always a valid Config.
+
+    ``on_change(new_config, changed_keys)`` is called after an accepted runtime change.
+    """
+
+    def __init__(self, node, prefixes, writable=(), on_change=None):
+        self.node, self.on_change = node, on_change
+        self.keys = select_keys(prefixes)
+        specs = field_specs()
+        values = {}
+        for key in self.keys:
+            try:
+                param = node.declare_parameter(key, specs[key][1], _descriptor(key, specs[key], key in writable))
+            except Exception as exc:  # rclpy raises several exception types for bad overrides
+                raise StartupError(f'parameter {key}: {exc}') from None
+            values[key] = param.value
+        try:
+            self.config = Config().replace(values)
+        except ValueError as exc:
+            raise StartupError(str(exc)) from None
+        node.add_on_set_parameters_callback(self._on_set)
+
+    def _on_set(self, params):
+        changes = {p.name: p.value for p in params if p.name in self.keys}
+        if not changes:
+            return SetParametersResult(successful=True)
+        try:
+            config = self.config.replace(changes)
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.config = config
+        if self.on_change is not None:
+            self.on_change(config, set(changes))
+        return SetParametersResult(successful=True)

@@ -1,0 +1,241 @@
+"""``sim_node``: the PyBullet world as node ``hexapod_sim`` (INTERFACE.md).
+
+Lock-step (default): publish step k (``/clock``, joint states, odometry, foot contacts), wait until
+each leg's ``joint_command`` has arrived, apply them for one control period, publish step k+1.
+While a command is missing the node holds, says which legs it waits for, and republishes
+``/clock`` so a restarted node can find the current time. Real-time: a steady timer steps every
+control period with the latest commands.
+"""
+import time
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64
+from std_srvs.srv import SetBool, Trigger
+
+from ..core.cpg import stance_posture
+from ..core.legs import ALL_JOINTS, LEGS, joint_names
+from . import interface as ifc
+from .entry import run
+from .params import ConfigParameters
+
+WAIT_WARNING_S = 1.0      # hold this long before naming the missing legs
+RESET_GRACE_S = 0.3       # after a reset, let every node see the clock jump before step 0
+
+
+def stamp(step, control_period):
+    """Sim time of control step ``step`` as builtin_interfaces/Time (exact integer nanoseconds)."""
+    ns = step * round(control_period * 1e9)
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def parse_command(leg, msg):
+    """Targets (3,) rad from a ``joint_command``; raises ValueError describing a malformed one."""
+    expected = list(joint_names(leg))
+    if list(msg.name) != expected:
+        raise ValueError(f'joint names {list(msg.name)} != {expected}')
+    if len(msg.position) != 3:
+        raise ValueError(f'{len(msg.position)} positions, expected 3')
+    targets = np.array(msg.position, dtype=float)
+    if not np.all(np.isfinite(targets)):
+        raise ValueError(f'non-finite target {targets.tolist()}')
+    return targets
+
+
+def body_twist(obs):
+    """World-frame velocities rotated into the trunk frame (nav_msgs/Odometry convention)."""
+    x, y, z, w = obs.orientation
+    rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                    [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                    [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return rot.T @ obs.linear_velocity, rot.T @ obs.angular_velocity
+
+
+class SimNode(Node):
+    """The simulator node."""
+
+    def __init__(self):
+        super().__init__(ifc.SIM_NODE)
+        self.params = ConfigParameters(self, ('mechanism', 'timing', 'control_period', 'seed', 'gui',
+                                              'sim.', 'damage.mode'))
+        config = self.params.config
+        from ..sim.world import World
+        self.world = World(config)
+        self.lockstep = config.timing == 'lockstep'
+        self.dt = config.control_period
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.targets = np.array([stance_posture(leg) for leg in LEGS])
+        self.arrived = set()
+        self.enabled = {leg: True for leg in LEGS}
+        self.paused = False
+        self.accepting = False
+        self.lateness = []
+        self._create_interfaces()
+        self.get_logger().info(f'{config.timing} mode, {config.mechanism}, physics dt '
+                               f'{config.physics_dt * 1e3:.3f} ms, {"GUI" if config.gui else "headless"}')
+        self._start(self.world.reset(), grace=False)
+
+    def _create_interfaces(self):
+        self.clock_pub = self.create_publisher(ClockMsg, ifc.CLOCK, 10)
+        self.joint_pub = self.create_publisher(JointState, ifc.JOINT_STATES, ifc.STREAM)
+        self.odom_pub = self.create_publisher(Odometry, ifc.ODOM, ifc.STREAM)
+        self.contact_pubs = [self.create_publisher(Float64, ifc.leg_topic(leg, 'foot_contact'), ifc.LATCHED)
+                             for leg in LEGS]
+        for i, leg in enumerate(LEGS):
+            self.create_subscription(JointState, ifc.leg_topic(leg, 'joint_command'),
+                                     lambda msg, i=i, leg=leg: self._on_command(i, leg, msg), ifc.LATCHED)
+            self.create_subscription(Bool, ifc.leg_topic(leg, 'enabled'),
+                                     lambda msg, leg=leg: self._on_enabled(leg, msg.data), ifc.LATCHED)
+        self.create_service(Trigger, ifc.RESET, self._on_reset)
+        self.create_service(SetBool, ifc.PAUSE, self._on_pause)
+        self.watchdog = self.create_timer(0.5, self._on_watchdog, clock=self.steady)
+        if not self.lockstep:
+            self.tick = self.create_timer(self.dt, self._on_tick, clock=self.steady)
+            self.next_tick = time.monotonic() + self.dt
+        self.grace_timer = None
+
+    # --- stepping -------------------------------------------------------------------------------
+    def _start(self, obs, grace):
+        """Begin at ``obs`` (step 0): publish it now, or after the reset grace period."""
+        self.obs = obs
+        self.arrived.clear()
+        self.waiting_since = time.monotonic()
+        self.last_warning = 0.0
+        if not grace:
+            self.accepting = True
+            self._publish(obs)
+            return
+        self.accepting = False
+        self._publish_clock(obs.step)
+        self.grace_timer = self.create_timer(RESET_GRACE_S, self._end_grace, clock=self.steady)
+
+    def _end_grace(self):
+        self.destroy_timer(self.grace_timer)
+        self.grace_timer = None
+        self.accepting = True
+        self.waiting_since = time.monotonic()
+        self._publish(self.obs)
+
+    def _step(self):
+        self.obs = self.world.step(self.targets)
+        self.arrived.clear()
+        self.waiting_since = time.monotonic()
+        self._publish(self.obs)
+
+    def _on_command(self, i, leg, msg):
+        try:
+            targets = parse_command(leg, msg)
+        except ValueError as exc:
+            self.get_logger().warn(f'dropped malformed joint_command of {leg}: {exc}')
+            return
+        if not self.accepting:
+            return
+        self.targets[i] = targets
+        self.arrived.add(leg)
+        if self.lockstep and not self.paused and len(self.arrived) == len(LEGS):
+            self._step()
+
+    def _on_tick(self):
+        now = time.monotonic()
+        self.lateness.append(now - self.next_tick)
+        self.next_tick += self.dt
+        if now - self.next_tick > self.dt:  # fell behind by more than a tick: do not try to catch up
+            self.next_tick = now + self.dt
+        if not self.paused and self.accepting:
+            self._step()
+
+    def _on_watchdog(self):
+        if not (self.lockstep and self.accepting) or self.paused:
+            return
+        waited = time.monotonic() - self.waiting_since
+        missing = [leg for leg in LEGS if leg not in self.arrived]
+        if waited >= WAIT_WARNING_S and missing:
+            self._publish_clock(self.obs.step)
+            if time.monotonic() - self.last_warning >= 2.0:
+                self.last_warning = time.monotonic()
+                self.get_logger().warn(f'holding at t = {self.obs.t:.1f} s: waiting {waited:.1f} s for '
+                                       f'joint_command of {", ".join(missing)}')
+
+    # --- publishing -----------------------------------------------------------------------------
+    def _publish_clock(self, step):
+        self.clock_pub.publish(ClockMsg(clock=stamp(step, self.dt)))
+
+    def _publish(self, obs):
+        now = stamp(obs.step, self.dt)
+        self.clock_pub.publish(ClockMsg(clock=now))
+        joints = JointState(name=list(ALL_JOINTS), position=obs.joint_positions.tolist(),
+                            velocity=obs.joint_velocities.tolist(), effort=obs.joint_efforts.tolist())
+        joints.header.stamp = now
+        self.joint_pub.publish(joints)
+        self.odom_pub.publish(self._odometry(obs, now))
+        for pub, value in zip(self.contact_pubs, obs.contacts):
+            pub.publish(Float64(data=float(value)))
+
+    def _odometry(self, obs, now):
+        odom = Odometry()
+        odom.header.stamp = now
+        odom.header.frame_id, odom.child_frame_id = ifc.ODOM_FRAME, ifc.BASE_FRAME
+        p, q = odom.pose.pose.position, odom.pose.pose.orientation
+        p.x, p.y, p.z = (float(v) for v in obs.position)
+        q.x, q.y, q.z, q.w = (float(v) for v in obs.orientation)
+        linear, angular = body_twist(obs)
+        t = odom.twist.twist
+        t.linear.x, t.linear.y, t.linear.z = (float(v) for v in linear)
+        t.angular.x, t.angular.y, t.angular.z = (float(v) for v in angular)
+        return odom
+
+    # --- damage and services --------------------------------------------------------------------
+    def _on_enabled(self, leg, enabled):
+        if self.enabled[leg] == enabled:
+            return
+        self.enabled[leg] = enabled
+        self.world.set_disabled([name for name in LEGS if not self.enabled[name]])
+        mode = self.params.config.damage.mode
+        self.get_logger().info(f'{leg} {"enabled" if enabled else f"disabled ({mode})"}')
+
+    def _on_reset(self, request, response):
+        obs = self.world.reset()
+        self.world.set_disabled([leg for leg in LEGS if not self.enabled[leg]])
+        self.targets = np.array([stance_posture(leg) for leg in LEGS])
+        if self.grace_timer is not None:
+            self.destroy_timer(self.grace_timer)
+        self._start(obs, grace=True)
+        response.success, response.message = True, 'robot back at its start pose, t = 0'
+        return response
+
+    def _on_pause(self, request, response):
+        was = self.paused
+        self.paused = bool(request.data)
+        response.success = True
+        response.message = (f'{"paused" if self.paused else "running"}'
+                            f'{" (unchanged)" if was == self.paused else ""} at t = {self.obs.t:.1f} s')
+        if not self.paused and self.lockstep and len(self.arrived) == len(LEGS):
+            self._step()
+        return response
+
+    def lateness_summary(self):
+        """p50 / p99 / max real-time tick lateness in ms (real-time mode)."""
+        if not self.lateness:
+            return 'no real-time ticks'
+        late = np.array(self.lateness[1:] or self.lateness) * 1e3
+        return (f'tick lateness over {late.size} ticks: p50 {np.percentile(late, 50):.2f} ms, '
+                f'p99 {np.percentile(late, 99):.2f} ms, max {late.max():.2f} ms')
+
+    def destroy_node(self):
+        if not self.lockstep:
+            self.get_logger().info(self.lateness_summary())
+        self.world.close()
+        return super().destroy_node()
+
+
+def main(args=None):
+    return run(SimNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

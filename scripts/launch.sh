@@ -1,0 +1,134 @@
+#!/usr/bin/env bash
+# Start the whole hexapod_hormone graph (sim, six CPG nodes, gland, damage injector, recorder)
+# with one parameters file, show a live status line, and write the run folder:
+#   params.yaml (the merged parameters), record.csv (the experiment runner's columns),
+#   summary.png (XY path, heading, H_C), logs/<node>.log.
+# Ctrl-C / SIGTERM (or the end of --duration) stops every process it started within 5 s.
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+
+usage() {
+  cat <<EOF
+usage: scripts/launch.sh [options]
+  --mechanism M     ahm | iahm | tripod                  (default iahm)
+  --duration S      sim seconds to run, 0 = until Ctrl-C  (default 60)
+  --damage SCHED    timed damage "T:LEGS;..." or none    (default "30:R2,L3")
+  --seed N          run seed                             (default from the config)
+  --timing T        lockstep | realtime                  (default lockstep)
+  --gui             open the PyBullet window
+  --domain-id N     ROS_DOMAIN_ID for this run           (default: inherited, else 0)
+  --config FILE     parameters file                      (default: the package's config/hexapod.yaml)
+  --out DIR         run folder                           (default runs/<date>-<mechanism>)
+  --record FILE     CSV record path                      (default <run folder>/record.csv)
+  --set KEY=VALUE   any other config key, repeatable (e.g. --set hormone.gamma=0.001)
+EOF
+}
+
+mechanism=iahm duration=60 damage="30:R2,L3" seed="" timing=lockstep gui=false
+config="" out="" record="" sets=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --mechanism) mechanism="$2"; shift 2 ;;
+    --duration) duration="$2"; shift 2 ;;
+    --damage) damage="$2"; shift 2 ;;
+    --seed) seed="$2"; shift 2 ;;
+    --timing) timing="$2"; shift 2 ;;
+    --gui) gui=true; shift ;;
+    --domain-id) export ROS_DOMAIN_ID="$2"; shift 2 ;;
+    --config) config="$2"; shift 2 ;;
+    --out) out="$2"; shift 2 ;;
+    --record) record="$2"; shift 2 ;;
+    --set) sets+=("$2"); shift 2 ;;
+    -h|--help) usage; exit 0 ;;
+    *) echo "launch.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
+  esac
+done
+case "$duration" in ''|*[!0-9.]*) echo "launch.sh: --duration must be a number of seconds, got '$duration'" >&2; exit 2 ;; esac
+[ "$damage" = none ] && damage=""
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+
+# How to start an executable: `ros2 run` when a ros2 CLI knows the package, else an installed
+# prefix on AMENT_PREFIX_PATH, else this checkout's .venv (created on first use).
+use_ros2=0 prefix="" python=python3
+if command -v ros2 >/dev/null 2>&1 && ros2 pkg prefix hexapod_hormone >/dev/null 2>&1; then
+  use_ros2=1
+else
+  IFS=: read -r -a prefixes <<< "${AMENT_PREFIX_PATH:-}"
+  for p in "${prefixes[@]+"${prefixes[@]}"}"; do
+    if [ -x "$p/lib/hexapod_hormone/sim_node" ]; then prefix="$p/lib/hexapod_hormone"; break; fi
+  done
+  if [ -z "$prefix" ]; then
+    [ -x "$here/.venv/bin/python" ] || "$here/scripts/setup.sh"
+    prefix="$here/.venv/bin" python="$here/.venv/bin/python"
+  fi
+fi
+command_of() {  # command_of EXE: sets the array cmd to the command that runs EXE
+  if [ "$use_ros2" = 1 ]; then cmd=(ros2 run hexapod_hormone "$1"); else cmd=("$prefix/$1"); fi
+}
+
+out="${out:-$here/runs/$(date +%Y%m%d-%H%M%S)-$mechanism}"
+mkdir -p "$out/logs"
+record="${record:-$out/record.csv}"
+params="$out/params.yaml"
+args=(--write "$params" --set "mechanism=$mechanism" --set "timing=$timing" --set "gui=$gui"
+      --set "damage.schedule=$damage")
+[ -n "$config" ] && args+=(--config "$config")
+[ -n "$seed" ] && args+=(--set "seed=$seed")
+for s in "${sets[@]+"${sets[@]}"}"; do args+=(--set "$s"); done
+"$python" -m hexapod_hormone.core.config "${args[@]}" || { rmdir "$out/logs" "$out" 2>/dev/null; exit 2; }
+
+pids=() names=()
+start() {  # start NAME EXE ARGS...: a background process logging to logs/NAME.log
+  local name="$1"; shift
+  command_of "$1"
+  "${cmd[@]}" "${@:2}" >"$out/logs/$name.log" 2>&1 &
+  pids+=($!) names+=("$name")
+}
+stopping=0
+stop_all() {  # SIGTERM everything, SIGKILL what is left after 4 s
+  stopping=1
+  trap - INT TERM
+  for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
+  for _ in $(seq 40); do
+    alive=0; for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
+    [ "$alive" = 0 ] && break; sleep 0.1
+  done
+  for pid in "${pids[@]}"; do kill -KILL "$pid" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+}
+trap 'stop_all' INT TERM
+
+ros=(--ros-args --params-file "$params")
+echo "launch.sh: $mechanism, $timing, duration ${duration}s, damage '${damage:-none}', domain ${ROS_DOMAIN_ID:-0} -> $out"
+start hexapod_sim sim_node "${ros[@]}"
+for leg in L1 L2 L3 R1 R2 R3; do start "cpg_$leg" cpg_node "${ros[@]}" -p "leg:=$leg"; done
+start hormone_gland hormone_node "${ros[@]}"
+start damage_injector damage_injector "${ros[@]}"
+rec_args=(--out "$record"); [ "$duration" != 0 ] && rec_args+=(--duration "$duration")
+command_of recorder
+"${cmd[@]}" "${rec_args[@]}" "${ros[@]}" 2>&1 >"$out/logs/recorder.log" &
+recorder=$!
+pids+=("$recorder") names+=(recorder)
+
+# Wait for the recorder (end of --duration) or for any node to fail.
+status=0
+while [ "$stopping" = 0 ]; do
+  if ! kill -0 "$recorder" 2>/dev/null; then break; fi
+  for i in "${!pids[@]}"; do
+    if ! kill -0 "${pids[$i]}" 2>/dev/null && [ "${pids[$i]}" != "$recorder" ]; then
+      wait "${pids[$i]}" 2>/dev/null && rc=0 || rc=$?
+      if [ "$stopping" = 0 ]; then
+        echo "launch.sh: ${names[$i]} exited ($rc); see $out/logs/${names[$i]}.log" >&2
+        tail -n 5 "$out/logs/${names[$i]}.log" >&2 || true
+        status=1
+      fi
+      break 2
+    fi
+  done
+  sleep 0.2
+done
+[ "$stopping" = 0 ] && stop_all
+"$python" -m hexapod_hormone.experiments.summary "$record" "$out/summary.png" \
+  || echo "launch.sh: could not draw the summary" >&2
+echo "launch.sh: record $record ($(($(wc -l < "$record") - 1)) steps), summary $out/summary.png"
+exit "$status"
