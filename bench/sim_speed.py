@@ -1,0 +1,92 @@
+"""Simulation cost: raw ``stepSimulation`` against ``World.step`` on the walking hexapod.
+
+    python bench/sim_speed.py [--seconds 20] [--chunk 1] [--set sim.solver_iterations=20 ...]
+
+One world walks a tripod gait at constant MI; the run is cut into chunks that alternate (A B A B)
+between A, the bare physics steps (motor commands set untimed, then only ``stepSimulation`` timed)
+and B, ``World.step`` (commands, physics, contact and power readout, observation). Both see the
+same robot in the same gait on the same physics client, so the ratio B/A is the world's overhead.
+"""
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import pybullet as p
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from hexapod_hormone.core.config import load_config  # noqa: E402
+from hexapod_hormone.core.cpg import LegCpg  # noqa: E402
+from hexapod_hormone.core.legs import LEGS  # noqa: E402
+from hexapod_hormone.sim.world import World  # noqa: E402
+
+
+def _parse_set(items):
+    overrides = {}
+    for item in items:
+        key, sep, text = item.partition('=')
+        if not sep:
+            raise SystemExit(f'--set {item!r}: expected KEY=VALUE')
+        value = {'true': True, 'false': False}.get(text.lower(), text)
+        if isinstance(value, str):
+            for kind in (int, float):
+                try:
+                    value = kind(text)
+                    break
+                except ValueError:
+                    pass
+        overrides[key] = value
+    return overrides
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--seconds', type=float, default=20.0, help='simulated seconds per method')
+    parser.add_argument('--chunk', type=float, default=1.0, help='simulated seconds per A or B chunk')
+    parser.add_argument('--mi', type=float, default=0.1, help='constant frequency input of the gait')
+    parser.add_argument('--set', nargs='*', default=[], metavar='KEY=VALUE', help='config overrides')
+    args = parser.parse_args(argv)
+    config = load_config(overrides=_parse_set(args.set))
+    steps_per_chunk = max(1, round(args.chunk / config.control_period))
+    chunks = max(1, round(args.seconds / config.control_period / steps_per_chunk))
+    sim = config.sim
+    with World(config) as world:
+        cpgs = [LegCpg(leg, config.cpg, tripod=True) for leg in LEGS]
+        cid, robot, index = world.client, world.robot, world._joint_index
+        forces = world.max_force.tolist()
+        raw = wrapped = 0.0
+        x0 = world.observe().position[0]
+        for _ in range(chunks):
+            for _ in range(steps_per_chunk):                       # A: bare physics steps
+                targets = [c.step(args.mi) for c in cpgs]
+                command = [float(a) for row in targets for a in row] + [0.0]
+                p.setJointMotorControlArray(robot, index, p.POSITION_CONTROL, targetPositions=command,
+                                            forces=forces, physicsClientId=cid)
+                t0 = time.perf_counter()
+                for _ in range(sim.substeps):
+                    p.stepSimulation(physicsClientId=cid)
+                raw += time.perf_counter() - t0
+            for _ in range(steps_per_chunk):                       # B: World.step
+                targets = [c.step(args.mi) for c in cpgs]
+                t0 = time.perf_counter()
+                obs = world.step(targets)
+                wrapped += time.perf_counter() - t0
+        simulated = chunks * steps_per_chunk * config.control_period
+        distance = obs.position[0] - x0
+    raw_ms, world_ms = 1000 * raw / simulated, 1000 * wrapped / simulated
+    print(f'physics step {config.physics_dt * 1000:.3f} ms ({sim.substeps} substeps), solver iterations '
+          f'{sim.solver_iterations}, merge_fixed_links {sim.merge_fixed_links}, '
+          f'foot_stiffness {sim.foot_stiffness:g}')
+    print(f'simulated {simulated:.1f} s per method in {chunks} interleaved chunk pairs; '
+          f'walked {distance:.3f} m in {2 * simulated:.1f} s (tripod, MI {args.mi})')
+    print(f'raw stepSimulation : {raw_ms:7.1f} ms per simulated s '
+          f'({raw_ms / (1 / config.physics_dt):.3f} ms per physics step)')
+    print(f'World.step         : {world_ms:7.1f} ms per simulated s')
+    print(f'ratio World/raw    : {world_ms / raw_ms:7.3f}  (target <= 1.10)')
+    print(f'real-time factor   : {1000 / world_ms:7.1f} x (World.step)')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
