@@ -100,29 +100,29 @@ trap 'stop_all' INT TERM
 
 ros=(--ros-args --params-file "$params")
 echo "launch.sh: $mechanism, $timing, duration ${duration}s, damage '${damage:-none}', domain ${ROS_DOMAIN_ID:-0} -> $out"
-start hexapod_sim sim_node "${ros[@]}"
-for leg in L1 L2 L3 R1 R2 R3; do start "cpg_$leg" cpg_node "${ros[@]}" -p "leg:=$leg"; done
-start hormone_gland hormone_node "${ros[@]}"
-start damage_injector damage_injector "${ros[@]}"
 rec_args=(--out "$record"); [ "$duration" != 0 ] && rec_args+=(--duration "$duration")
 command_of recorder
 "${cmd[@]}" "${rec_args[@]}" "${ros[@]}" 2>&1 >"$out/logs/recorder.log" &
 recorder=$!
 pids+=("$recorder") names+=(recorder)
 
-# Wait for the recorder (end of --duration) or for any node to fail.
-status=0
-while [ "$stopping" = 0 ]; do
-  if ! kill -0 "$recorder" 2>/dev/null; then break; fi
+start hexapod_sim sim_node "${ros[@]}"
+for leg in L1 L2 L3 R1 R2 R3; do start "cpg_$leg" cpg_node "${ros[@]}" -p "leg:=$leg"; done
+start hormone_gland hormone_node "${ros[@]}"
+start damage_injector damage_injector "${ros[@]}"
+# Run until the recorder is done (end of --duration) or a signal. A node that exits is reported;
+# the graph keeps running (lock-step holds until a replacement for a CPG node is started), unless
+# the simulator died or a node refused its parameters (exit code 2).
+status=0 reported=()
+while [ "$stopping" = 0 ] && kill -0 "$recorder" 2>/dev/null; do
   for i in "${!pids[@]}"; do
-    if ! kill -0 "${pids[$i]}" 2>/dev/null && [ "${pids[$i]}" != "$recorder" ]; then
+    if [ -z "${reported[$i]:-}" ] && ! kill -0 "${pids[$i]}" 2>/dev/null; then
+      reported[$i]=1
       wait "${pids[$i]}" 2>/dev/null && rc=0 || rc=$?
-      if [ "$stopping" = 0 ]; then
-        echo "launch.sh: ${names[$i]} exited ($rc); see $out/logs/${names[$i]}.log" >&2
-        tail -n 5 "$out/logs/${names[$i]}.log" >&2 || true
-        status=1
-      fi
-      break 2
+      [ "$stopping" = 1 ] && break
+      echo "launch.sh: ${names[$i]} exited ($rc); see $out/logs/${names[$i]}.log" >&2
+      tail -n 3 "$out/logs/${names[$i]}.log" >&2 || true
+      if [ "${names[$i]}" = hexapod_sim ] || [ "$rc" = 2 ]; then status=1; break 2; fi
     fi
   done
   sleep 0.2

@@ -6,7 +6,8 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
 ./scripts/setup.sh >/dev/null
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( 100 + ($$ % 100) ))}"
+# Graph tests use ROS_DOMAIN_ID + 1 .. + 9, one domain per graph they start.
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( 10 * ($$ % 20) + 10 ))}"
 export PYTHONDONTWRITEBYTECODE=1
 echo "test.sh: ROS_DOMAIN_ID=$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE"
 set +e

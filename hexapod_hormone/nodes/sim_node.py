@@ -150,7 +150,10 @@ class SimNode(Node):
             self._step()
 
     def _on_watchdog(self):
-        if not (self.lockstep and self.accepting) or self.paused:
+        if self.paused:
+            self._publish_clock(self.obs.step)  # time stands still, and late joiners can see it
+            return
+        if not (self.lockstep and self.accepting):
             return
         waited = time.monotonic() - self.waiting_since
         missing = [leg for leg in LEGS if leg not in self.arrived]

@@ -1,0 +1,123 @@
+"""Start real node processes and look at them through rclpy, each graph on its own DDS domain.
+
+``scripts/test.sh`` exports ROS_DOMAIN_ID; graph k of a test run uses ROS_DOMAIN_ID + k, so graphs
+of one run never see each other and concurrent runs (other PIDs) use other domains.
+"""
+import itertools
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+ROOT = Path(__file__).resolve().parents[1]
+VENV_BIN = ROOT / '.venv' / 'bin'
+_domains = itertools.count(1)
+
+
+def new_domain():
+    return int(os.environ.get('ROS_DOMAIN_ID', '10')) + next(_domains)
+
+
+def ros_env(domain):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    return env
+
+
+class Graph:
+    """``scripts/launch.sh`` as a subprocess in its own process group."""
+
+    def __init__(self, out, *args, domain=None):
+        self.domain = domain or new_domain()
+        self.out = Path(out)
+        cmd = [str(ROOT / 'scripts' / 'launch.sh'), '--out', str(self.out), '--domain-id', str(self.domain), *args]
+        self.proc = subprocess.Popen(cmd, env=ros_env(self.domain), stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True, start_new_session=True)
+
+    def log(self, name):
+        path = self.out / 'logs' / f'{name}.log'
+        return path.read_text() if path.exists() else ''
+
+    def children(self):
+        """PIDs of the processes in the graph's process group, except launch.sh itself."""
+        out = subprocess.run(['pgrep', '-g', str(self.proc.pid)], capture_output=True, text=True).stdout
+        return [int(pid) for pid in out.split() if int(pid) != self.proc.pid]
+
+    def pid_of(self, pattern):
+        out = subprocess.run(['pgrep', '-g', str(self.proc.pid), '-f', pattern], capture_output=True, text=True)
+        pids = [int(pid) for pid in out.stdout.split() if int(pid) != self.proc.pid]
+        assert len(pids) == 1, f'{pattern!r} matched {pids}'
+        return pids[0]
+
+    def interrupt(self, sig=signal.SIGINT):
+        """Send ``sig`` to launch.sh, as a terminal or a supervisor would; returns its exit code."""
+        self.proc.send_signal(sig)
+        return self.wait(timeout=10)
+
+    def wait(self, timeout):
+        try:
+            self.output, _ = self.proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.kill()
+            raise
+        return self.proc.returncode
+
+    def kill(self):
+        """Last resort: kill the whole process group."""
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        self.proc.wait(timeout=5)
+
+
+class Probe:
+    """An rclpy node in a context of its own, on ``domain``."""
+
+    def __init__(self, domain, name='probe'):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, predicate, timeout):
+        """Spin until ``predicate()`` is true; returns whether it became true in time."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if predicate():
+                return True
+            self.executor.spin_once(timeout_sec=0.05)
+        return predicate()
+
+    def topics(self):
+        return dict(self.node.get_topic_names_and_types())
+
+    def services(self):
+        return dict(self.node.get_service_names_and_types())
+
+    def call(self, srv_type, name, request, timeout=10.0):
+        client = self.node.create_client(srv_type, name)
+        try:
+            assert client.wait_for_service(timeout_sec=timeout), f'service {name} not available'
+            future = client.call_async(request)
+            self.executor.spin_until_future_complete(future, timeout_sec=timeout)
+            assert future.done(), f'no response from {name}'
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def collect(self, msg_type, topic, qos):
+        """Subscribe and append every message to the returned list."""
+        received = []
+        self.node.create_subscription(msg_type, topic, received.append, qos)
+        return received
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)

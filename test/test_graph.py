@@ -1,0 +1,235 @@
+"""The node graph started by scripts/launch.sh: interface, services, parameters and faults.
+
+One graph (lock-step, iAHM, no scheduled damage) serves every test of this module; tests that
+change it (damage, a killed CPG node) undo what they did or come last.
+"""
+import math
+import re
+import signal
+import subprocess
+import time
+
+import pytest
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64
+from std_srvs.srv import SetBool, Trigger
+
+from graph_harness import VENV_BIN, Graph, Probe, ros_env
+from hexapod_hormone.core.config import Config
+from hexapod_hormone.core.legs import LEGS, joint_names
+from hexapod_hormone.sim.world import World
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+VOLATILE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+TOPICS = {
+    '/clock': 'rosgraph_msgs/msg/Clock',
+    '/hexapod/joint_states': 'sensor_msgs/msg/JointState',
+    '/hexapod/odom': 'nav_msgs/msg/Odometry',
+    '/hormone/concentration': 'std_msgs/msg/Float64',
+    '/hormone/stimulus': 'std_msgs/msg/Float64',
+    '/hormone/binding': 'std_msgs/msg/Float64',
+    **{f'/hexapod/{leg}/{name}': kind for leg in LEGS for name, kind in (
+        ('foot_contact', 'std_msgs/msg/Float64'), ('joint_command', 'sensor_msgs/msg/JointState'),
+        ('frequency_input', 'std_msgs/msg/Float64'), ('receptor', 'std_msgs/msg/Bool'),
+        ('enabled', 'std_msgs/msg/Bool'))},
+}
+SERVICES = {
+    **{f'/hexapod/{leg}/disable': 'std_srvs/srv/SetBool' for leg in LEGS},
+    '/damage_injector/restore_all': 'std_srvs/srv/Trigger',
+    '/damage_injector/status': 'std_srvs/srv/Trigger',
+    '/hexapod_sim/reset': 'std_srvs/srv/Trigger',
+    '/hexapod_sim/pause': 'std_srvs/srv/SetBool',
+}
+NODES = {'hexapod_sim', 'hormone_gland', 'damage_injector', *(f'cpg_{leg}' for leg in LEGS)}
+TYPES = {'std_msgs/msg/Float64': Float64, 'std_msgs/msg/Bool': Bool, 'sensor_msgs/msg/JointState': JointState,
+         'nav_msgs/msg/Odometry': Odometry, 'rosgraph_msgs/msg/Clock': Clock}
+
+
+@pytest.fixture(scope='module')
+def graph(tmp_path_factory):
+    g = Graph(tmp_path_factory.mktemp('graph'), '--duration', '0', '--damage', 'none')
+    probe = Probe(g.domain)
+    clock = probe.collect(Clock, '/clock', VOLATILE)
+    assert probe.spin_until(lambda: len(clock) > 20, timeout=60), g.log('hexapod_sim')
+    yield g, probe
+    probe.close()
+    assert g.interrupt() == 0
+
+
+def sim_time(probe, timeout=10.0):
+    clock = probe.collect(Clock, '/clock', VOLATILE)
+    assert probe.spin_until(lambda: clock, timeout)
+    return clock[-1].clock.sec + clock[-1].clock.nanosec * 1e-9
+
+
+def latest(probe, msg_type, topic, predicate, timeout):
+    """Spin until the newest message on ``topic`` satisfies ``predicate``; returns elapsed seconds."""
+    received = probe.collect(msg_type, topic, LATCHED)
+    start = time.monotonic()
+    assert probe.spin_until(lambda: received and predicate(received[-1]), timeout), \
+        f'{topic}: last {received[-1] if received else None}'
+    return time.monotonic() - start
+
+
+def test_graph_has_the_nine_nodes(graph):
+    _, probe = graph
+    assert probe.spin_until(lambda: NODES <= set(probe.node.get_node_names()), timeout=10)
+
+
+def test_graph_exposes_every_topic_and_service_with_its_type(graph):
+    _, probe = graph
+    assert probe.spin_until(lambda: all(t in probe.topics() for t in TOPICS), timeout=10)
+    topics, services = probe.topics(), probe.services()
+    for name, kind in TOPICS.items():
+        assert topics[name] == [kind], name
+    for name, kind in SERVICES.items():
+        assert services.get(name) == [kind], name
+
+
+@pytest.mark.parametrize('topic', sorted(TOPICS))
+def test_every_topic_carries_data(graph, topic):
+    _, probe = graph
+    qos = VOLATILE if topic in ('/clock', '/hexapod/joint_states', '/hexapod/odom') else LATCHED
+    received = probe.collect(TYPES[TOPICS[topic]], topic, qos)
+    assert probe.spin_until(lambda: received, timeout=10), topic
+
+
+def test_joint_states_name_all_19_joints_and_odom_frames(graph):
+    _, probe = graph
+    states = probe.collect(JointState, '/hexapod/joint_states', VOLATILE)
+    odom = probe.collect(Odometry, '/hexapod/odom', VOLATILE)
+    assert probe.spin_until(lambda: states and odom, timeout=10)
+    assert len(states[-1].name) == 19 and len(states[-1].position) == 19 and 'BJ' in states[-1].name
+    assert (odom[-1].header.frame_id, odom[-1].child_frame_id) == ('odom', 'base_link')
+    assert 0.02 < odom[-1].pose.pose.position.z < 0.07
+
+
+def test_disable_r2_lifts_its_foot_within_one_second_and_false_restores_it(graph):
+    _, probe = graph
+    response = probe.call(SetBool, '/hexapod/R2/disable', SetBool.Request(data=True))
+    assert response.success and response.message == 'R2 disabled (lifted)'
+    start = time.monotonic()
+    latest(probe, Bool, '/hexapod/R2/enabled', lambda m: m.data is False, timeout=1.0)
+    latest(probe, Float64, '/hexapod/R2/foot_contact', lambda m: m.data == 0.0, timeout=2.0)
+    assert time.monotonic() - start <= 1.0 + 0.5  # wall time; in sim time it is a few steps
+    response = probe.call(SetBool, '/hexapod/R2/disable', SetBool.Request(data=False))
+    assert response.success and response.message == 'R2 restored'
+    latest(probe, Bool, '/hexapod/R2/enabled', lambda m: m.data is True, timeout=1.0)
+    latest(probe, Float64, '/hexapod/R2/foot_contact', lambda m: m.data > 0.0, timeout=20.0)
+
+
+def test_disabling_a_disabled_leg_succeeds_and_says_so(graph):
+    _, probe = graph
+    probe.call(SetBool, '/hexapod/L3/disable', SetBool.Request(data=True))
+    again = probe.call(SetBool, '/hexapod/L3/disable', SetBool.Request(data=True))
+    assert again.success and again.message == 'L3 was already disabled; nothing changed'
+    status = probe.call(Trigger, '/damage_injector/status', Trigger.Request())
+    assert status.message == 'disabled: L3; mode: lifted'
+    restored = probe.call(Trigger, '/damage_injector/restore_all', Trigger.Request())
+    assert restored.success and restored.message == 'restored L3'
+    assert probe.call(Trigger, '/damage_injector/status', Trigger.Request()).message == \
+        'disabled: none; mode: lifted'
+
+
+def set_parameter(probe, node, name, value):
+    kinds = {float: ('double_value', ParameterType.PARAMETER_DOUBLE),
+             int: ('integer_value', ParameterType.PARAMETER_INTEGER),
+             str: ('string_value', ParameterType.PARAMETER_STRING)}
+    field, kind = kinds[type(value)]
+    request = SetParameters.Request(parameters=[
+        Parameter(name=name, value=ParameterValue(type=kind, **{field: value}))])
+    return probe.call(SetParameters, f'/{node}/set_parameters', request).results[0]
+
+
+def get_parameter(probe, node, name):
+    return probe.call(GetParameters, f'/{node}/get_parameters', GetParameters.Request(names=[name])).values[0]
+
+
+@pytest.mark.parametrize('node,name,value,reason', [
+    ('hormone_gland', 'hormone.alpha', 2.0, r'hormone.alpha|range'),
+    ('hormone_gland', 'hormone.decay_convention', 'linear', r"not one of clearance, retention"),
+    ('hormone_gland', 'hormone.window', 10, r'read-only'),
+    ('cpg_L1', 'mechanism', 'ahm', r'read-only'),
+    ('damage_injector', 'damage.schedule', '10:R9', r"unknown leg 'R9'"),
+    ('hexapod_sim', 'sim.substeps', 12, r'read-only'),
+])
+def test_invalid_parameter_set_is_refused_and_not_applied(graph, node, name, value, reason):
+    _, probe = graph
+    before = get_parameter(probe, node, name)
+    result = set_parameter(probe, node, name, value)
+    assert not result.successful and re.search(reason, result.reason), result.reason
+    assert get_parameter(probe, node, name) == before
+
+
+def test_valid_parameter_set_is_applied(graph):
+    _, probe = graph
+    assert set_parameter(probe, 'hormone_gland', 'hormone.gamma', 0.001).successful
+    assert get_parameter(probe, 'hormone_gland', 'hormone.gamma').double_value == 0.001
+    assert set_parameter(probe, 'hormone_gland', 'hormone.gamma', 0.0005).successful
+
+
+@pytest.mark.parametrize('names,positions,problem', [
+    (['L1_TC', 'L1_CTr', 'Lx_FTi'], [0.1, 0.8, -2.1], 'joint names'),
+    (list(joint_names('L1')), [0.1, 0.8], 'positions, expected 3'),
+    (list(joint_names('L1')), [0.1, math.nan, -2.1], 'non-finite'),
+])
+def test_malformed_joint_command_is_dropped_with_a_warning(graph, names, positions, problem):
+    g, probe = graph
+    pub = probe.node.create_publisher(JointState, '/hexapod/L1/joint_command', LATCHED)  # as the graph's
+    t0 = sim_time(probe)
+    assert probe.spin_until(lambda: pub.get_subscription_count() >= 2, timeout=5)
+    pub.publish(JointState(name=names, position=positions))
+    warning = re.compile(f'dropped malformed joint_command of L1: .*{problem}')
+    assert probe.spin_until(lambda: warning.search(g.log('hexapod_sim')), timeout=5)
+    assert sim_time(probe) > t0  # still stepping
+    probe.node.destroy_publisher(pub)
+
+
+def test_pause_holds_sim_time_and_resume_continues(graph):
+    _, probe = graph
+    assert probe.call(SetBool, '/hexapod_sim/pause', SetBool.Request(data=True)).success
+    held = sim_time(probe, timeout=15)  # the hold republishes /clock after 1 s
+    time.sleep(0.5)
+    assert sim_time(probe, timeout=15) == held
+    assert probe.call(SetBool, '/hexapod_sim/pause', SetBool.Request(data=False)).success
+    assert probe.spin_until(lambda: sim_time(probe) > held, timeout=10)
+
+
+def test_reset_restarts_sim_time_and_hormone(graph):
+    _, probe = graph
+    odom = probe.collect(Odometry, '/hexapod/odom', VOLATILE)
+    before = sim_time(probe)
+    assert before > 1.0
+    response = probe.call(Trigger, '/hexapod_sim/reset', Trigger.Request())
+    assert response.success
+    assert sim_time(probe) < before
+    assert probe.spin_until(lambda: any(m.header.stamp.sec == 0 and m.header.stamp.nanosec == 0 for m in odom),
+                            timeout=10)
+    first = next(m for m in odom if m.header.stamp.sec == 0 and m.header.stamp.nanosec == 0)
+    with World(Config()) as world:
+        start = world.reset().position
+    assert [first.pose.pose.position.x, first.pose.pose.position.y] == pytest.approx(start[:2], abs=1e-9)
+
+
+def test_killed_cpg_node_is_named_within_two_seconds_and_a_restarted_one_resumes(graph):
+    g, probe = graph
+    g.pid_of('leg:=R3')
+    subprocess.run(['kill', '-KILL', str(g.pid_of('leg:=R3'))], check=True)
+    killed_at = time.monotonic()
+    assert probe.spin_until(lambda: 'joint_command of R3' in g.log('hexapod_sim'), timeout=2.5)
+    assert time.monotonic() - killed_at <= 2.5
+    held = sim_time(probe, timeout=5)
+    replacement = subprocess.Popen([str(VENV_BIN / 'cpg_node'), '--ros-args', '--params-file',
+                                    str(g.out / 'params.yaml'), '-p', 'leg:=R3'],
+                                   env=ros_env(g.domain), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        assert probe.spin_until(lambda: sim_time(probe) > held + 1.0, timeout=30)
+    finally:
+        replacement.send_signal(signal.SIGINT)
+        assert replacement.wait(timeout=10) == 0
