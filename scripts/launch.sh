@@ -91,7 +91,7 @@ stop_all() {  # SIGTERM everything, SIGKILL what is left after 4 s
   for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
   for _ in $(seq 40); do
     alive=0; for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
-    [ "$alive" = 0 ] && break; sleep 0.1
+    [ "$alive" = 0 ] && break; sleep 0.1 || true
   done
   for pid in "${pids[@]}"; do kill -KILL "$pid" 2>/dev/null || true; done
   wait 2>/dev/null || true
@@ -125,7 +125,7 @@ while [ "$stopping" = 0 ] && kill -0 "$recorder" 2>/dev/null; do
       if [ "${names[$i]}" = hexapod_sim ] || [ "$rc" = 2 ]; then status=1; break 2; fi
     fi
   done
-  sleep 0.2
+  sleep 0.2 || true  # a Ctrl-C reaches sleep too
 done
 [ "$stopping" = 0 ] && stop_all
 "$python" -m hexapod_hormone.experiments.summary "$record" "$out/summary.png" \

@@ -6,6 +6,7 @@ changes the current set at once. ``damage.mode`` is shared with the simulator th
 parameters file and fixed for the run.
 """
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
@@ -21,7 +22,7 @@ class DamageInjector(Node):
 
     def __init__(self):
         super().__init__(ifc.DAMAGE_NODE)
-        self.params = ConfigParameters(self, ('control_period', 'damage.'), writable={'damage.schedule'},
+        self.params = ConfigParameters(self, ('damage.',), writable={'damage.schedule'},
                                        on_change=self._on_config)
         self.disabled = set()
         self.pubs = {leg: self.create_publisher(Bool, ifc.leg_topic(leg, 'enabled'), ifc.LATCHED) for leg in LEGS}
@@ -31,7 +32,9 @@ class DamageInjector(Node):
         self.create_service(Trigger, ifc.RESTORE_ALL, self._on_restore_all)
         self.create_service(Trigger, ifc.STATUS, self._on_status)
         self._load_schedule(self.params.config.damage.schedule)
-        self.create_timer(self.params.config.control_period, self._on_timer)
+        # evaluated on every /clock sample, so damage lands within a step or two of its time even
+        # when lock-step runs many times faster than real time
+        self.create_subscription(ClockMsg, ifc.CLOCK, self._on_clock, 10)
         self._publish_all()
 
     @property
@@ -49,8 +52,8 @@ class DamageInjector(Node):
     def _on_config(self, config, changed):
         self._load_schedule(config.damage.schedule)
 
-    def _on_timer(self):
-        now = self.get_clock().now().nanoseconds * 1e-9
+    def _on_clock(self, msg):
+        now = msg.clock.sec + msg.clock.nanosec * 1e-9
         while self.schedule and now >= self.schedule[0][0]:
             t, legs = self.schedule.pop(0)
             self._set(set(legs))

@@ -17,18 +17,11 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from std_msgs.msg import Bool, Float64
 
+from ..core.geometry import quaternion_to_rpy
 from ..core.legs import LEGS
 from ..core.record import COLUMNS, make_row
 from . import interface as ifc
 from .entry import run
-
-
-def quaternion_to_rpy(x, y, z, w):
-    """Roll, pitch, yaw (rad) of a unit quaternion (same convention as PyBullet's getEulerFromQuaternion)."""
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
 
 
 class Recorder(Node):
@@ -65,7 +58,7 @@ class Recorder(Node):
             self._write(*self.state)
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.state = (t, (p.x, p.y, p.z), quaternion_to_rpy(q.x, q.y, q.z, q.w))
+        self.state = (t, (p.x, p.y, p.z), quaternion_to_rpy((q.x, q.y, q.z, q.w)))
         if self.duration is not None and t >= self.duration - 1e-9:
             self.done = True
 

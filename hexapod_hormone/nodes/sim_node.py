@@ -19,6 +19,7 @@ from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
 
 from ..core.cpg import stance_posture
+from ..core.geometry import rotation_matrix
 from ..core.legs import ALL_JOINTS, LEGS, joint_names
 from . import interface as ifc
 from .entry import run
@@ -49,10 +50,7 @@ def parse_command(leg, msg):
 
 def body_twist(obs):
     """World-frame velocities rotated into the trunk frame (nav_msgs/Odometry convention)."""
-    x, y, z, w = obs.orientation
-    rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                    [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                    [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    rot = rotation_matrix(obs.orientation)
     return rot.T @ obs.linear_velocity, rot.T @ obs.angular_velocity
 
 

@@ -17,6 +17,7 @@ import numpy as np
 import pybullet as p
 
 from ..core.cpg import lifted_posture, stance_posture
+from ..core.geometry import quaternion_to_rpy
 from ..core.legs import ALL_JOINTS, LEGS, NUM_LEGS, check_leg
 from ..core.paths import share_file
 
@@ -243,7 +244,7 @@ class World:
             joint_efforts=_frozen(joints[2]),
             contacts=_frozen(self._contacts.copy()),
             position=_frozen(np.array(frame)),
-            rpy=_frozen(np.array(p.getEulerFromQuaternion(orn, physicsClientId=cid))),
+            rpy=_frozen(quaternion_to_rpy(orn)),
             orientation=_frozen(np.array(orn)),
             linear_velocity=_frozen(np.array(lin)), angular_velocity=_frozen(np.array((wx, wy, wz))),
             power=float(self._power))

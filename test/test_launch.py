@@ -1,0 +1,71 @@
+"""scripts/launch.sh end to end: clean stop on Ctrl-C / SIGTERM, and the lock-step graph run
+equals the in-process closed loop."""
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from graph_harness import Graph, Probe
+from hexapod_hormone.core.config import load_config
+from hexapod_hormone.core.record import COLUMNS
+from hexapod_hormone.experiments.closed_loop import ClosedLoop
+from hexapod_hormone.experiments.summary import load_record
+
+
+def process_alive(pid):
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().split()[2] != 'Z'
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.parametrize('how', ['ctrl-c', 'sigterm'])
+def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tmp_path, how):
+    graph = Graph(tmp_path / 'run', '--duration', '0', '--damage', '2:R2')
+    probe = Probe(graph.domain)
+    clock = probe.collect(Clock, '/clock', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    try:
+        assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 3, timeout=60), graph.log('hexapod_sim')
+    finally:
+        probe.close()
+    children = graph.children()
+    assert len(children) >= 10  # sim, six CPGs, gland, injector, recorder
+    start = time.monotonic()
+    if how == 'ctrl-c':  # a terminal sends SIGINT to the whole foreground process group
+        os.killpg(graph.proc.pid, signal.SIGINT)
+        code = graph.wait(timeout=10)
+    else:
+        code = graph.interrupt(signal.SIGTERM)
+    assert time.monotonic() - start <= 5.0
+    assert code == 0, graph.output
+    assert not [pid for pid in children if process_alive(pid)]
+    record = load_record(tmp_path / 'run' / 'record.csv')
+    t = record['t']
+    assert t[0] == 0.0 and t[-1] >= 3.0
+    assert np.allclose(np.diff(t), 0.1)  # every step up to the last one, none missing
+    assert record['enabled_R2'][t >= 2.5].max() == 0.0 and record['enabled_R2'][0] == 1.0
+    assert (tmp_path / 'run' / 'summary.png').stat().st_size > 10_000
+
+
+def test_lockstep_graph_run_equals_the_in_process_run(tmp_path):
+    duration = 20.0
+    graph = Graph(tmp_path / 'run', '--duration', str(duration), '--damage', 'none', '--seed', '3',
+                  '--set', 'sim.motor_noise_rad=0.002')
+    assert graph.wait(timeout=240) == 0, graph.output
+    record = load_record(tmp_path / 'run' / 'record.csv')
+    config = load_config(tmp_path / 'run' / 'params.yaml')
+    loop = ClosedLoop(config)
+    expected = loop.run(duration).array()
+    loop.close()
+    steps = int(round(duration / config.control_period))
+    assert len(record['t']) >= steps
+    column = {name: expected[:, COLUMNS.index(name)] for name in COLUMNS}
+    for name in ('x', 'y', 'z', 'roll', 'pitch', 'yaw', 'H_C', 'H_G', 'H_R', 'MI_L1', 'MI_R3', 'contact_L2',
+                 'receptor_R1'):
+        assert np.array_equal(record[name][:steps], column[name]), name
+    assert np.ptp(column['x']) > 0.1 and len(set(column['MI_L1'])) > 5  # it walked and adapted
