@@ -1,0 +1,86 @@
+"""Benchmark of the ROS graph started by scripts/launch.sh (headless), measured in one run:
+
+- lock-step real-time factor over --seconds of sim time (target >= 10, aim 20), next to the
+  in-process closed loop over the same sim time (the graph's overhead as a ratio);
+- real-time mode tick lateness p50 / p99 (target p99 <= 5 ms), from the sim node's own log;
+- total resident memory (RSS) of the graph's processes (target <= 1.5 GB).
+
+Usage: .venv/bin/python bench/graph_rtf.py [--seconds 60] [--realtime-seconds 20]
+"""
+import argparse
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / 'test'))
+from graph_harness import Graph  # noqa: E402
+
+from hexapod_hormone.core.config import load_config  # noqa: E402
+from hexapod_hormone.experiments.closed_loop import ClosedLoop  # noqa: E402
+
+
+def rss_mb(pids):
+    total = 0
+    for pid in pids:
+        try:
+            with open(f'/proc/{pid}/status') as f:
+                total += next(int(line.split()[1]) for line in f if line.startswith('VmRSS:'))
+        except (FileNotFoundError, StopIteration):
+            pass
+    return total / 1024
+
+
+def sim_seconds(record):
+    lines = Path(record).read_text().strip().splitlines()
+    return float(lines[-1].split(',')[0]) if len(lines) > 1 else 0.0
+
+
+def graph_run(out, seconds, timing):
+    """Run a graph for ``seconds`` of sim time; returns (wall s from first step, peak RSS MB)."""
+    graph = Graph(out, '--duration', str(seconds), '--damage', 'none', '--timing', timing,
+                  domain=int(os.environ.get('ROS_DOMAIN_ID', '0')) + 7)
+    record, peak, first = out / 'record.csv', 0.0, None
+    while graph.proc.poll() is None:
+        if first is None and record.exists() and sim_seconds(record) > 0:
+            first = (time.monotonic(), sim_seconds(record))
+        peak = max(peak, rss_mb(graph.children()))
+        time.sleep(0.25)
+    graph.wait(timeout=30)
+    end = time.monotonic()
+    return (end - first[0]) / max(sim_seconds(record) - first[1], 1e-9), peak, graph
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--seconds', type=float, default=60.0)
+    parser.add_argument('--realtime-seconds', type=float, default=20.0)
+    options = parser.parse_args()
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    with tempfile.TemporaryDirectory() as tmp:
+        wall_per_sim, peak, _ = graph_run(Path(tmp) / 'lockstep', options.seconds, 'lockstep')
+        loop = ClosedLoop(load_config())
+        start = time.perf_counter()
+        loop.run(options.seconds)
+        in_process = (time.perf_counter() - start) / options.seconds
+        loop.close()
+        _, rt_peak, rt_graph = graph_run(Path(tmp) / 'realtime', options.realtime_seconds, 'realtime')
+        late = re.search(r'tick lateness over (\d+) ticks: p50 ([\d.]+) ms, p99 ([\d.]+) ms, max ([\d.]+) ms',
+                         rt_graph.log('hexapod_sim'))
+    print(f'lock-step graph:   {options.seconds:.0f} s sim, RTF {1 / wall_per_sim:.1f} (target >= 10)')
+    print(f'in-process loop:   RTF {1 / in_process:.1f}; graph / in-process wall time = '
+          f'{wall_per_sim / in_process:.2f}')
+    if late:
+        print(f'real-time ticks:   {late[1]} ticks, lateness p50 {late[2]} ms, p99 {late[3]} ms, '
+              f'max {late[4]} ms (target p99 <= 5 ms)')
+    else:
+        print('real-time ticks:   lateness summary not found in the sim log')
+    print(f'memory:            peak total RSS {max(peak, rt_peak):.0f} MB over the graph processes (target <= 1536)')
+
+
+if __name__ == '__main__':
+    main()
