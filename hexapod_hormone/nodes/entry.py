@@ -1,4 +1,5 @@
 """The Jazzy entry-point pattern shared by every executable."""
+import os
 import sys
 
 import rclpy
@@ -7,12 +8,29 @@ from rclpy.executors import ExternalShutdownException
 from .params import StartupError
 
 
-def run(make_node, args=None, spin=rclpy.spin):
+def spin_events(node):
+    """Spin on the C++ events executor: far less per-callback overhead than rclpy's Python one.
+
+    A ``spin_once`` loop, because this rclpy's ``EventsExecutor.spin()`` never fires timers.
+    """
+    from rclpy.experimental import EventsExecutor
+    executor = EventsExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while rclpy.ok(context=node.context):
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        executor.shutdown()
+
+
+def run(make_node, args=None, spin=None):
     """``rclpy.init``, build the node, ``spin`` it until Ctrl-C / SIGTERM / shutdown, clean up.
 
     Returns the process exit code: 0 on a normal or signalled stop, 2 when the node refused its
     parameters (the reason is printed).
     """
+    if spin is None:
+        spin = rclpy.spin if os.environ.get('HEXAPOD_EXECUTOR') == 'single' else spin_events
     rclpy.init(args=args)
     node = None
     try:
