@@ -1,0 +1,1 @@
+"""Experiment runner: paper scenarios, metrics, figures and report (imports core and sim, never rclpy)."""

@@ -1,0 +1,128 @@
+"""Experiment cost: the closed loop against raw ``stepSimulation``, and the wall time of ``all``.
+
+    python bench/experiment_speed.py [--seconds 20] [--chunk 1] [--mechanism iahm]
+                                     [--all-durations 5,10] [--all-mechanisms ahm,iahm] [--jobs N]
+                                     [--from-results results]
+
+1. Overhead. One world on one physics client; the run is cut into chunks that alternate (A B A B):
+   A = raw physics, the controller's targets set as motor commands untimed, then only the
+   ``stepSimulation`` calls of one control step timed; B = one full closed-loop step (controller:
+   CPGs + receptors + gland; ``World.step``: commands, physics, contact and power readout,
+   observation; and the CSV row of the recording). Same robot, same gait, same simulated time,
+   so B/A is what the closed loop adds to bare physics (target <= 1.15).
+2. Wall time of ``all`` (the paper's 40 runs: walk 10 + damage 5 + 5 per mechanism, ahm and iahm)
+   on ``--jobs`` processes at two short durations D1, D2 s per run, extrapolated along the line
+   through them to 300 s per run (so the fixed per-run start-up is not scaled; labelled as an
+   extrapolation). ``--from-results DIR`` also sums the measured per-run wall
+   times of a finished full run.
+"""
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pybullet as p
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from hexapod_hormone.core.config import load_config  # noqa: E402
+from hexapod_hormone.experiments.closed_loop import ClosedLoop, Recording, record_row  # noqa: E402
+from hexapod_hormone.experiments.runner import run_specs  # noqa: E402
+from hexapod_hormone.experiments.scenarios import NOISE, build_runs  # noqa: E402
+
+FULL_DURATION = 300.0
+
+
+def overhead(mechanism, seconds, chunk):
+    """(raw ms, closed-loop ms) per simulated second, interleaved A/B on one world."""
+    config = load_config(overrides={**NOISE, 'mechanism': mechanism})
+    loop = ClosedLoop(config)
+    world = loop.world
+    cid, robot, index = world.client, world.robot, world._joint_index
+    forces = world.max_force.tolist()
+    substeps = config.sim.substeps
+    recording = Recording(config.control_period, world.mass)
+    per_chunk = max(1, round(chunk / config.control_period))
+    chunks = max(1, round(seconds / config.control_period / per_chunk))
+    raw = closed = 0.0
+    try:
+        for _ in range(chunks):
+            for _ in range(per_chunk):                                  # A: bare physics
+                out = loop.controller.step(loop.observation.contacts, loop.enabled)
+                command = [float(a) for a in out.targets.ravel()] + [0.0]
+                p.setJointMotorControlArray(robot, index, p.POSITION_CONTROL, targetPositions=command,
+                                            forces=forces, physicsClientId=cid)
+                t0 = time.perf_counter()
+                for _ in range(substeps):
+                    p.stepSimulation(physicsClientId=cid)
+                raw += time.perf_counter() - t0
+                loop.observation = world.observe()                      # untimed: keep the loop going
+            for _ in range(per_chunk):                                  # B: full closed-loop step
+                t0 = time.perf_counter()
+                obs, out, enabled = loop.step()
+                recording.rows.append(record_row(obs, out, enabled))
+                recording.power.append(loop.observation.power)
+                closed += time.perf_counter() - t0
+    finally:
+        loop.close()
+    simulated = chunks * per_chunk * config.control_period
+    return 1000 * raw / simulated, 1000 * closed / simulated, config
+
+
+def all_wall_time(duration, mechanisms, jobs):
+    """Wall time (s) of ``all`` at ``duration`` s per run, and the number of runs."""
+    specs = build_runs('all', mechanisms, duration=duration, damage_at=min(90.0, duration / 2))
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        run_specs(specs, out, jobs, progress=False)
+        wall = time.perf_counter() - t0
+        per_run = [json.loads(f.read_text())['wall_time'] for f in Path(out).rglob('seed_*.json')]
+    return wall, len(specs), per_run
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--seconds', type=float, default=20.0, help='simulated seconds per method (part 1)')
+    parser.add_argument('--chunk', type=float, default=1.0, help='simulated seconds per A or B chunk')
+    parser.add_argument('--mechanism', default='iahm', help='mechanism of part 1')
+    parser.add_argument('--all-durations', default='5,10',
+                        help='D1,D2: s per run of the two reduced "all" runs ("" skips part 2)')
+    parser.add_argument('--all-mechanisms', default='ahm,iahm', help='mechanisms of "all" (40 runs for ahm,iahm)')
+    parser.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
+    parser.add_argument('--from-results', type=Path, default=None, help='a finished full run to sum up')
+    args = parser.parse_args(argv)
+
+    raw_ms, closed_ms, config = overhead(args.mechanism, args.seconds, args.chunk)
+    print(f'[1] {args.mechanism}, physics step {config.physics_dt * 1000:.3f} ms ({config.sim.substeps} substeps '
+          f'per 0.1 s control step), {args.seconds:g} s simulated per method, A/B chunks of {args.chunk:g} s')
+    print(f'    raw stepSimulation     {raw_ms:7.1f} ms per simulated s')
+    print(f'    closed loop + record   {closed_ms:7.1f} ms per simulated s')
+    print(f'    ratio closed/raw       {closed_ms / raw_ms:7.3f}   (target <= 1.15)')
+    print(f'    => one {FULL_DURATION:g} s run: {closed_ms * FULL_DURATION / 1000:.1f} s of closed loop '
+          f'({raw_ms * FULL_DURATION / 1000:.1f} s of it bare physics)')
+
+    if args.all_durations:
+        mechanisms = tuple(args.all_mechanisms.split(','))
+        d1, d2 = (float(d) for d in args.all_durations.split(','))
+        (w1, n, r1), (w2, _, r2) = (all_wall_time(d, mechanisms, args.jobs) for d in (d1, d2))
+        for d, w, r in ((d1, w1, r1), (d2, w2, r2)):
+            print(f'[2] "all" ({"+".join(mechanisms)}): {n} runs x {d:g} s on {args.jobs} processes: wall {w:.1f} s '
+                  f'measured (mean {sum(r) / len(r):.2f} s per run in its worker)')
+        full = w1 + (w2 - w1) * (FULL_DURATION - d1) / (d2 - d1)
+        print(f'    EXTRAPOLATED along the line through these two to {n} runs x {FULL_DURATION:g} s: ~{full:.0f} s '
+              f'= {full / 60:.1f} min (aim <= 90 s)')
+    if args.from_results is not None:
+        docs = [json.loads(f.read_text()) for f in args.from_results.rglob('seed_*.json')]
+        docs = [d for d in docs if d['duration'] == FULL_DURATION and not d['scenario'].startswith('sweep/')]
+        if docs:
+            total = sum(d['wall_time'] for d in docs)
+            print(f'[3] measured in {args.from_results}: {len(docs)} full {FULL_DURATION:g} s runs, '
+                  f'{total / len(docs):.1f} s per run in its worker, {total:.0f} s of worker time in all')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

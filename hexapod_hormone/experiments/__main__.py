@@ -1,0 +1,6 @@
+"""``python -m hexapod_hormone.experiments``."""
+import sys
+
+from .cli import main
+
+sys.exit(main())

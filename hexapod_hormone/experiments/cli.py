@@ -1,0 +1,90 @@
+"""``python -m hexapod_hormone.experiments {walk,damage,sweep,all}``: the paper's experiments.
+
+Exit codes: 0 done, 2 bad input (nothing written), 130 interrupted (finished runs kept).
+"""
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from .scenarios import DEFAULT_DAMAGE_AT, DEFAULT_DURATION, MECHANISMS, NOISE, SCENARIOS, build_runs
+
+EXAMPLES = """examples:
+  experiments all --out results                      # paper reproduction: walk + damage, every mechanism
+  experiments walk --mechanism iahm --repeats 3 --duration 60
+  experiments damage --duration 3 --damage-at 1.5 --out /tmp/quick
+  experiments sweep --set hormone.decay_convention=clearance,retention --set hormone.gamma=0.0005,0.005
+"""
+
+
+def parser():
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument('--mechanism', default='all', help=f'{"|".join(MECHANISMS)}|all (default all)')
+    common.add_argument('--repeats', type=int, default=None,
+                        help='seeds per mechanism (default: walk 10, damage 5, sweep 3)')
+    common.add_argument('--duration', type=float, default=DEFAULT_DURATION, help='s per run (default 300)')
+    common.add_argument('--damage-at', type=float, default=DEFAULT_DAMAGE_AT,
+                        help='s, when the damage scenarios disable legs (default 90)')
+    common.add_argument('--seed', type=int, default=0, help='first seed; repeat k uses seed+k (default 0)')
+    common.add_argument('--jobs', type=int, default=os.cpu_count() or 1, help='worker processes (default: all cores)')
+    common.add_argument('--out', type=Path, default=Path('results'), help='output directory (default results)')
+    common.add_argument('--gif', action='store_true', help='also write a GIF of one run (World.render)')
+    common.add_argument('--config', type=Path, default=None, help='ROS parameters YAML (default: the shipped one)')
+    common.add_argument('--set', action='append', default=[], metavar='KEY=V[,V...]',
+                        help='config override; for sweep, the grid (repeatable)')
+    common.add_argument('--no-figures', action='store_true', help='skip the figures')
+    noise = ', '.join(f'{k}={v}' for k, v in NOISE.items())
+    top = argparse.ArgumentParser(prog='experiments', description=__doc__.splitlines()[0],
+                                  epilog=EXAMPLES + f'\nevery run applies the seeded noise {noise}',
+                                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = top.add_subparsers(dest='command', required=True, metavar='{walk,damage,sweep,all}')
+    sub.add_parser('walk', parents=[common], help='experiment 1: 5 min straight walk, 10 repeats')
+    sub.add_parser('damage', parents=[common], help='experiment 2: R2+L3 and R2+R3+L3 disabled at 90 s, 5 repeats')
+    sw = sub.add_parser('sweep', parents=[common], help='grid over --set keys, every point x seeds')
+    sw.add_argument('--scenario', default='walk', help=f'the scenario swept: {"|".join(SCENARIOS)} (default walk)')
+    sub.add_parser('all', parents=[common], help='the full paper reproduction (walk + damage)')
+    return top
+
+
+def _fail(message):
+    print(f'experiments: error: {message}', file=sys.stderr)
+    return 2
+
+
+def main(argv=None):
+    try:
+        args = parser().parse_args(argv)
+    except SystemExit as exc:          # argparse already printed its message; exit 2 on bad input
+        return exc.code
+    mechanisms = MECHANISMS if args.mechanism == 'all' else (args.mechanism,)
+    if args.jobs < 1:
+        return _fail(f'--jobs must be at least 1, got {args.jobs}')
+    if args.out.exists() and not args.out.is_dir():
+        return _fail(f'--out {args.out} exists and is not a directory')
+    try:
+        specs = build_runs(args.command, mechanisms, args.repeats, args.duration, args.damage_at, args.seed,
+                           args.config, args.set, getattr(args, 'scenario', 'walk'))
+    except ValueError as exc:
+        return _fail(exc)
+    from . import figures, report, runner     # after validation: heavy imports only for real work
+    gif_spec = _gif_choice(specs) if args.gif else None
+    try:
+        ran, skipped = runner.run_specs(specs, args.out, args.jobs, gif_spec)
+    except KeyboardInterrupt:
+        print('\nexperiments: interrupted; every finished run is kept (re-run to resume)', file=sys.stderr)
+        return 130
+    runs = runner.load_runs(args.out)
+    summary = report.write_summary(args.out, runs)
+    made = [] if args.no_figures else figures.make_figures(args.out, runs, summary['scenarios'])
+    path = report.write_report(args.out, summary, made)
+    print(f'{ran} run(s) done, {skipped} skipped; report: {path}', file=sys.stderr)
+    return 0
+
+
+def _gif_choice(specs):
+    """The run to animate: a damage run if there is one, iAHM if present, lowest seed."""
+    return min(specs, key=lambda s: (s.damage_at is None, s.mechanism != 'iahm', s.scenario, s.seed))
+
+
+if __name__ == '__main__':
+    sys.exit(main())

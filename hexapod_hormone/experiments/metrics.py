@@ -1,0 +1,313 @@
+"""Per-run metrics of a recorded closed-loop trajectory (the report's definitions, paper §IV / MODEL.md §7).
+
+Each metric is one function of a :class:`Trajectory` with its definition in its docstring; the
+report copies the first docstring line. Units are those of :data:`METRICS`. Angles in the CSV are
+radians (SI); the metrics report degrees, and the CoM height in centimetres like the paper.
+"""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.legs import LEGS
+from .closed_loop import COLUMNS
+
+GRAVITY = 9.81                 # m/s^2
+STANCE_THRESHOLD_N = 2.0       # a foot is in stance when its contact force is above this (N)
+FALL_TILT_DEG = 60.0           # trunk tilted past this from upright counts as a fall
+RATE_WINDOW_S = 10.0           # heading rate and speed after damage are averaged over this window
+RECOVERY_HOLD_S = 10.0         # ... and must stay within the thresholds for this long
+RECOVERY_HEADING_RATE_DEG_S = 0.5   # recovered: |heading rate| at most this (deg/s)
+RECOVERY_SPEED_FRACTION = 0.5       # recovered: forward speed at least this fraction of the speed before
+HORMONE_WINDOW_S = 30.0        # H_C before/after damage is averaged over this long
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """The columns of one run (:data:`COLUMNS`) as arrays, plus what the metrics need besides.
+
+    ``power[k]`` is the joint power (W) while targets k were applied; ``damage_at`` is the damage
+    instant (s) or None.
+    """
+
+    data: np.ndarray               # (n, len(COLUMNS))
+    control_period: float
+    mass: float = float('nan')
+    power: np.ndarray = None
+    damage_at: float = None
+
+    @classmethod
+    def from_recording(cls, recording, damage_at=None):
+        return cls(recording.array(), recording.control_period, recording.mass,
+                   np.asarray(recording.power, dtype=float), damage_at)
+
+    def col(self, name):
+        return self.data[:, COLUMNS.index(name)]
+
+    def legs(self, name):
+        """(n, 6) array of the per-leg column ``name`` (``MI``, ``contact``, ...) in leg order."""
+        return np.stack([self.col(f'{name}_{leg}') for leg in LEGS], axis=1)
+
+    @property
+    def t(self):
+        return self.col('t')
+
+    @property
+    def duration(self):
+        """Recorded time span (s): number of control steps times the control period."""
+        return len(self.data) * self.control_period
+
+    def damage_index(self):
+        """Index of the first row at or after the damage instant."""
+        return int(np.searchsorted(self.t, self.damage_at - 1e-9))
+
+
+def _interval_speed(traj, start, stop):
+    """Mean forward speed (m/s) from row ``start`` to row ``stop`` (exclusive end row stop-1)."""
+    x, t = traj.col('x'), traj.t
+    stop = min(stop, len(x)) - 1
+    if stop <= start:
+        return None
+    return float((x[stop] - x[start]) / (t[stop] - t[start]))
+
+
+def _yaw_deg(traj):
+    return np.degrees(np.unwrap(traj.col('yaw')))
+
+
+def distance_x(traj):
+    """Distance along X: x at the end minus x at the start (m), the paper's walking distance."""
+    x = traj.col('x')
+    return float(x[-1] - x[0])
+
+
+def path_length(traj):
+    """Path length: sum of the XY displacements of the trunk between control steps (m)."""
+    return float(np.hypot(np.diff(traj.col('x')), np.diff(traj.col('y'))).sum())
+
+
+def forward_speed(traj):
+    """Mean forward speed: distance along X divided by the elapsed time (m/s)."""
+    return _interval_speed(traj, 0, len(traj.data))
+
+
+def com_height_mean(traj):
+    """CoM height: mean trunk-centre height z over the run (cm).
+
+    z is the recorded ``z``, the World's ``position`` of the trunk centre (not the whole-body CoM,
+    not PyBullet's base-link inertial frame): MODEL.md §8 found the paper's 4.2-4.4 cm matches it.
+    """
+    return float(100.0 * traj.col('z').mean())
+
+
+def com_height_sd(traj):
+    """CoM height SD: standard deviation over time of the trunk-centre height z (cm); heave."""
+    return float(100.0 * traj.col('z').std())
+
+
+def roll_sd(traj):
+    """Roll SD: standard deviation over time of the trunk roll angle (deg)."""
+    return float(np.degrees(traj.col('roll').std()))
+
+
+def pitch_sd(traj):
+    """Pitch SD: standard deviation over time of the trunk pitch angle (deg)."""
+    return float(np.degrees(traj.col('pitch').std()))
+
+
+def heading_drift(traj):
+    """Heading drift: total change of the unwrapped yaw from start to end (deg, + = left turn)."""
+    yaw = _yaw_deg(traj)
+    return float(yaw[-1] - yaw[0])
+
+
+def lateral_drift(traj):
+    """Lateral drift: y at the end minus y at the start (m, + = left)."""
+    y = traj.col('y')
+    return float(y[-1] - y[0])
+
+
+def cost_of_transport(traj):
+    """Cost of transport: sum_k |tau*omega|_k * dt / (m * g * distance along X); null if distance <= 0.
+
+    Joint power summed over all joints and averaged over the control step (World's ``power``), m the
+    robot's total mass.
+    """
+    d = distance_x(traj)
+    if traj.power is None or len(traj.power) == 0 or d <= 0:
+        return None
+    energy = float(np.sum(traj.power) * traj.control_period)
+    return energy / (traj.mass * GRAVITY * d)
+
+
+def falls(traj):
+    """Falls: times the trunk tilt (angle of its up axis from vertical) goes past FALL_TILT_DEG (count)."""
+    tilt = np.degrees(np.arccos(np.clip(np.cos(traj.col('roll')) * np.cos(traj.col('pitch')), -1, 1)))
+    fallen = tilt > FALL_TILT_DEG
+    return int(fallen[0]) + int(np.count_nonzero(fallen[1:] & ~fallen[:-1]))
+
+
+def frequency_input_mean(traj):
+    """Mean MI: frequency input averaged over the six legs and the run (-)."""
+    return float(traj.legs('MI').mean())
+
+
+def concentration_mean(traj):
+    """Mean H_C: hormone concentration averaged over the run (-)."""
+    return float(traj.col('H_C').mean())
+
+
+def duty_factor(traj):
+    """Duty factor: fraction of time the enabled feet are in stance (contact > STANCE_THRESHOLD_N)."""
+    stance = traj.legs('contact') > STANCE_THRESHOLD_N
+    enabled = traj.legs('enabled') > 0.5
+    return float(stance[enabled].mean()) if enabled.any() else None
+
+
+def side_swing_sync(traj):
+    """Same-side swing: fraction of control steps in which every enabled leg of one side (>= 2) swings.
+
+    Swing = contact <= STANCE_THRESHOLD_N. High when a side's legs lift together (AHM, paper Fig. 6A).
+    """
+    swing = traj.legs('contact') <= STANCE_THRESHOLD_N
+    enabled = traj.legs('enabled') > 0.5
+    together = np.zeros(len(swing), dtype=bool)
+    for side in ('L', 'R'):
+        idx = [i for i, leg in enumerate(LEGS) if leg[0] == side]
+        en = enabled[:, idx]
+        all_swing = np.all(swing[:, idx] | ~en, axis=1) & (en.sum(axis=1) >= 2)
+        together |= all_swing
+    return float(together.mean())
+
+
+def heading_drift_after_damage(traj):
+    """Heading drift after damage: unwrapped yaw change from the damage instant to the end (deg)."""
+    yaw = _yaw_deg(traj)
+    return float(yaw[-1] - yaw[traj.damage_index()])
+
+
+def speed_before_damage(traj):
+    """Speed before damage: X distance from the start to the damage instant over that time (m/s)."""
+    return _interval_speed(traj, 0, traj.damage_index() + 1)
+
+
+def speed_after_damage(traj):
+    """Speed after damage: X distance from the damage instant to the end over that time (m/s)."""
+    return _interval_speed(traj, traj.damage_index(), len(traj.data))
+
+
+def adaptation_time(traj):
+    """Adaptation time: from damage until heading rate and speed are back for RECOVERY_HOLD_S (s); null if never.
+
+    Heading rate and forward speed at time t are averaged over the following RATE_WINDOW_S. The robot
+    has recovered at the first s >= damage instant such that for every t in [s, s + RECOVERY_HOLD_S]
+    |heading rate| <= RECOVERY_HEADING_RATE_DEG_S and speed >= RECOVERY_SPEED_FRACTION x speed before
+    damage (or >= 0 if that speed is not positive). Resolution: about one averaging window.
+    """
+    dt = traj.control_period
+    w = max(1, int(round(RATE_WINDOW_S / dt)))
+    hold = max(1, int(round(RECOVERY_HOLD_S / dt)))
+    yaw, x = _yaw_deg(traj), traj.col('x')
+    n = len(x)
+    if n <= w:
+        return None
+    rate = (yaw[w:] - yaw[:-w]) / (w * dt)          # defined at rows 0 .. n-w-1
+    speed = (x[w:] - x[:-w]) / (w * dt)
+    before = speed_before_damage(traj)
+    floor = RECOVERY_SPEED_FRACTION * max(before or 0.0, 0.0)
+    ok = (np.abs(rate) <= RECOVERY_HEADING_RATE_DEG_S) & (speed >= floor)
+    k0 = traj.damage_index()
+    run = 0
+    for k in range(k0, len(ok)):
+        run = run + 1 if ok[k] else 0
+        if run > hold:                               # ok on [s, s + hold], s = k - hold
+            return float(traj.t[k - hold] - traj.damage_at)
+    return None
+
+
+def concentration_change_after_damage(traj):
+    """H_C change at damage: mean H_C over HORMONE_WINDOW_S after damage minus over the same time before (-)."""
+    k = traj.damage_index()
+    w = max(1, int(round(HORMONE_WINDOW_S / traj.control_period)))
+    hc = traj.col('H_C')
+    before, after = hc[max(0, k - w):k], hc[k:k + w]
+    if len(before) == 0 or len(after) == 0:
+        return None
+    return float(after.mean() - before.mean())
+
+
+@dataclass(frozen=True)
+class Metric:
+    """A named metric: its function, unit, whether it needs a damage instant, and its report label."""
+
+    name: str
+    function: object
+    unit: str
+    label: str
+    after_damage: bool = False
+
+    @property
+    def definition(self):
+        """The first line of the function's docstring."""
+        return self.function.__doc__.strip().splitlines()[0]
+
+
+METRICS = (
+    Metric('distance_x', distance_x, 'm', 'distance X'),
+    Metric('path_length', path_length, 'm', 'path length'),
+    Metric('forward_speed', forward_speed, 'm/s', 'forward speed'),
+    Metric('com_height_mean', com_height_mean, 'cm', 'CoM height'),
+    Metric('com_height_sd', com_height_sd, 'cm', 'CoM height SD'),
+    Metric('roll_sd', roll_sd, 'deg', 'roll SD'),
+    Metric('pitch_sd', pitch_sd, 'deg', 'pitch SD'),
+    Metric('heading_drift', heading_drift, 'deg', 'heading drift'),
+    Metric('lateral_drift', lateral_drift, 'm', 'lateral drift'),
+    Metric('cost_of_transport', cost_of_transport, '-', 'cost of transport'),
+    Metric('falls', falls, 'count', 'falls'),
+    Metric('frequency_input_mean', frequency_input_mean, '-', 'mean MI'),
+    Metric('concentration_mean', concentration_mean, '-', 'mean H_C'),
+    Metric('duty_factor', duty_factor, '-', 'duty factor'),
+    Metric('side_swing_sync', side_swing_sync, '-', 'same-side swing'),
+    Metric('heading_drift_after_damage', heading_drift_after_damage, 'deg', 'heading drift after damage', True),
+    Metric('speed_before_damage', speed_before_damage, 'm/s', 'speed before damage', True),
+    Metric('speed_after_damage', speed_after_damage, 'm/s', 'speed after damage', True),
+    Metric('adaptation_time', adaptation_time, 's', 'adaptation time', True),
+    Metric('concentration_change_after_damage', concentration_change_after_damage, '-',
+           'H_C change at damage', True),
+)
+METRIC_BY_NAME = {m.name: m for m in METRICS}
+
+# What the paper reports (MODEL.md §7): (scenario, mechanism, metric) -> (mean, SD).
+PAPER = {
+    ('walk', 'ahm', 'distance_x'): (2.34, 0.01),
+    ('walk', 'iahm', 'distance_x'): (7.74, 0.24),
+    ('walk', 'ahm', 'com_height_mean'): (4.22, 0.13),
+    ('walk', 'iahm', 'com_height_mean'): (4.40, 0.08),
+}
+
+
+def compute_metrics(traj):
+    """All metrics of one run as ``{name: value}``; after-damage metrics only when there is damage.
+
+    Non-finite values are reported as None (JSON null).
+    """
+    values = {}
+    for metric in METRICS:
+        if metric.after_damage and traj.damage_at is None:
+            continue
+        value = metric.function(traj)
+        if value is not None and not math.isfinite(value):
+            value = None
+        values[metric.name] = value
+    return values
+
+
+def summarise(values):
+    """Mean and sample SD (ddof 1; 0 for one run) over runs, ignoring nulls; counts the nulls."""
+    present = [v for v in values if v is not None]
+    out = {'mean': None, 'sd': None, 'n': len(present), 'null': len(values) - len(present)}
+    if present:
+        arr = np.asarray(present, dtype=float)
+        out['mean'] = float(arr.mean())
+        out['sd'] = float(arr.std(ddof=1)) if len(arr) > 1 else 0.0
+    return out

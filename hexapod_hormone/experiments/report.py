@@ -1,0 +1,131 @@
+"""``summary.json`` and ``report.md``: mean +- SD over repeats of every metric, per scenario x mechanism."""
+import math
+from pathlib import Path
+
+from . import metrics as m
+from .runner import write_json
+from .scenarios import MECHANISMS, NOISE
+
+
+def summarise_runs(runs):
+    """``{scenario: {mechanism: group}}`` with each metric's mean/SD/n/null and the paper's value."""
+    groups = {}
+    for doc in runs:
+        groups.setdefault(doc['scenario'], {}).setdefault(doc['mechanism'], []).append(doc)
+    summary = {}
+    for scenario in sorted(groups, key=scenario_order):
+        summary[scenario] = {}
+        for mechanism in sorted(groups[scenario], key=_mechanism_order):
+            docs = groups[scenario][mechanism]
+            names = [mt.name for mt in m.METRICS if any(mt.name in d['metrics'] for d in docs)]
+            base = scenario.split('/')[1] if scenario.startswith('sweep/') else scenario
+            summary[scenario][mechanism] = {
+                'runs': len(docs),
+                'seeds': [d['seed'] for d in docs],
+                'durations': sorted({d['duration'] for d in docs}),
+                'damage_at': sorted({d['damage_at'] for d in docs if d['damage_at'] is not None}),
+                'metrics': {n: m.summarise([d['metrics'].get(n) for d in docs]) for n in names},
+                'paper': {n: {'mean': v[0], 'sd': v[1]} for (s, mech, n), v in m.PAPER.items()
+                          if s == base and mech == mechanism and not scenario.startswith('sweep/')},
+            }
+    return summary
+
+
+def scenario_order(name):
+    """Sort key: the paper scenarios in paper order, then sweeps by name."""
+    fixed = ('walk', 'damage_r2l3', 'damage_r2r3l3')
+    return (fixed.index(name), '') if name in fixed else (len(fixed), name)
+
+
+def _mechanism_order(name):
+    return MECHANISMS.index(name) if name in MECHANISMS else len(MECHANISMS)
+
+
+def definitions():
+    """``{metric: {label, unit, definition}}`` plus the thresholds the definitions name."""
+    return {mt.name: {'label': mt.label, 'unit': mt.unit, 'definition': mt.definition} for mt in m.METRICS}
+
+
+THRESHOLDS = {name: getattr(m, name) for name in (
+    'STANCE_THRESHOLD_N', 'FALL_TILT_DEG', 'RATE_WINDOW_S', 'RECOVERY_HOLD_S',
+    'RECOVERY_HEADING_RATE_DEG_S', 'RECOVERY_SPEED_FRACTION', 'HORMONE_WINDOW_S')}
+
+
+def write_summary(out, runs):
+    """Write ``out/summary.json``; returns the summary document."""
+    doc = {'noise': NOISE, 'thresholds': THRESHOLDS, 'metric_definitions': definitions(),
+           'scenarios': summarise_runs(runs)}
+    write_json(Path(out) / 'summary.json', doc)
+    return doc
+
+
+def _decimals(value):
+    """Decimals that give ``value`` three significant digits (0 for |value| >= 100)."""
+    if value == 0 or not math.isfinite(value):
+        return 2
+    return max(0, 2 - math.floor(math.log10(abs(value))))
+
+
+def fmt(value, decimals=None):
+    """A number with 3 significant digits, or ``decimals`` decimals; '-' for None."""
+    if value is None:
+        return '-'
+    return f'{value:.{_decimals(value) if decimals is None else decimals}f}'
+
+
+def cell(stat):
+    """``mean ± SD`` to the decimals of 3 significant digits of the larger; the count of null runs."""
+    if stat['mean'] is None:
+        return f'null ({stat["null"]}/{stat["null"]})'
+    d = _decimals(stat['mean']) if not stat['sd'] else min(_decimals(stat['mean']), _decimals(stat['sd']))
+    text = f'{fmt(stat["mean"], d)} ± {fmt(stat["sd"], d)}'
+    return text + (f' (n={stat["n"]}, {stat["null"]} null)' if stat['null'] else '')
+
+
+def markdown_tables(summary, heading='###'):
+    """One markdown table per scenario: metric rows, a column per mechanism, then the paper's."""
+    lines = []
+    for scenario, mechs in summary.items():
+        first = next(iter(mechs.values()))
+        dur = '/'.join(f'{d:g}' for d in first['durations'])
+        dmg = ', damage at ' + '/'.join(f'{d:g}' for d in first['damage_at']) + ' s' if first['damage_at'] else ''
+        runs = ', '.join(f'{k} {v["runs"]}' for k, v in mechs.items())
+        lines += [f'{heading} {scenario}', '', f'{dur} s{dmg}; runs: {runs}.', '']
+        paper_mechs = [k for k, v in mechs.items() if v['paper']]
+        header = ['metric', 'unit', *mechs, *[f'paper {k}' for k in paper_mechs]]
+        lines += ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
+        names = [mt for mt in m.METRICS if any(mt.name in v['metrics'] for v in mechs.values())]
+        for mt in names:
+            row = [mt.label, mt.unit]
+            row += [cell(v['metrics'][mt.name]) if mt.name in v['metrics'] else '' for v in mechs.values()]
+            for k in paper_mechs:
+                p = mechs[k]['paper'].get(mt.name)
+                row.append(cell({**p, 'n': 1, 'null': 0}) if p else '')
+            lines.append('| ' + ' | '.join(row) + ' |')
+        lines.append('')
+    return lines
+
+
+def write_report(out, summary_doc, figures=()):
+    """Write ``out/report.md`` from the summary document and the figure paths."""
+    out = Path(out)
+    noise = ', '.join(f'`{k}` = {v}' for k, v in summary_doc['noise'].items())
+    lines = ['# hexapod_hormone experiment report', '',
+             f'Every finished run under `{out}`: mean ± sample SD over the repeats (seeds). Repeats differ '
+             f'only by their seed, which drives the small seeded noise applied to every run: {noise} '
+             '(the shipped config has none). Runs that gave no value (null) are left out of the mean '
+             'and counted.', '']
+    lines += markdown_tables(summary_doc['scenarios'])
+    if figures:
+        lines += ['## Figures', '']
+        lines += [f'![{Path(f).stem}]({Path(f).relative_to(out).as_posix()})' for f in figures]
+        lines.append('')
+    lines += ['## Metric definitions', '', '| metric | unit | definition |', '|---|---|---|']
+    lines += [f'| {d["label"]} (`{k}`) | {d["unit"]} | {d["definition"]} |'
+              for k, d in summary_doc['metric_definitions'].items()]
+    lines += ['', 'Thresholds: ' + ', '.join(f'{k} = {v:g}' for k, v in summary_doc['thresholds'].items()) + '.',
+              '']
+    path = out / 'report.md'
+    path.write_text('\n'.join(lines))
+    return path
+

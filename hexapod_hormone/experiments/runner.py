@@ -1,0 +1,218 @@
+"""Run many :class:`~.scenarios.RunSpec` in parallel, resumably, with a progress bar on stderr.
+
+Each worker process builds its own World. A run writes ``seed_<k>.csv`` and then ``seed_<k>.json``,
+each to a temporary file moved into place with ``os.replace``: a run is complete when its JSON
+exists and holds the same config and duration, and a re-run skips it. Ctrl-C stops the workers;
+every run finished before it stays on disk.
+"""
+import json
+import multiprocessing
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..core.config import from_flat
+from .closed_loop import COLUMNS, ClosedLoop
+from .metrics import Trajectory, compute_metrics
+
+CSV_FORMAT = '%.7g'
+GIF_FRAME_PERIOD = 1.0        # s of simulated time between GIF frames
+GIF_FRAME_MS = 100            # ms per GIF frame (10x faster than real time)
+GIF_SIZE = (240, 180)
+GIF_MAX_BYTES = 5_000_000
+
+
+def _atomic_write(path, write):
+    """Write ``path`` through ``write(file)`` on a temporary sibling, then os.replace it into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f'.{path.name}.tmp{os.getpid()}')
+    try:
+        with open(tmp, 'wb') as f:
+            write(f)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_csv(path, array):
+    """The recording as CSV: header exactly :data:`COLUMNS`, one row per control step."""
+    _atomic_write(path, lambda f: np.savetxt(f, array, fmt=CSV_FORMAT, delimiter=',',
+                                             header=','.join(COLUMNS), comments=''))
+
+
+def write_json(path, doc):
+    _atomic_write(path, lambda f: f.write((json.dumps(doc, indent=1, sort_keys=False) + '\n').encode()))
+
+
+def read_csv(path):
+    """(header tuple, (n, columns) array) of a run CSV."""
+    with open(path) as f:
+        header = tuple(f.readline().strip().split(','))
+    return header, np.loadtxt(path, delimiter=',', skiprows=1, ndmin=2)
+
+
+def paths(out, spec):
+    base = Path(out) / spec.relpath
+    return base.with_suffix('.csv'), base.with_suffix('.json'), base.with_suffix('.gif')
+
+
+def is_complete(out, spec, gif=False):
+    """True if the run's CSV and JSON exist and the JSON has this config and duration (and GIF if asked)."""
+    csv_path, json_path, gif_path = paths(out, spec)
+    if not (csv_path.is_file() and json_path.is_file()) or (gif and not gif_path.is_file()):
+        return False
+    try:
+        doc = json.loads(json_path.read_text())
+    except (OSError, ValueError):
+        return False
+    return doc.get('config') == spec.config and doc.get('duration') == spec.duration
+
+
+def save_gif(path, frames):
+    """Frames (uint8 (h, w, 3)) as an animated GIF of at most GIF_MAX_BYTES, dropping frames if needed."""
+    from PIL import Image
+    step = 1
+    while True:
+        images = [Image.fromarray(f).quantize(colors=64) for f in frames[::step]]
+        def write(f, images=images):
+            images[0].save(f, format='GIF', save_all=True, append_images=images[1:],
+                           duration=GIF_FRAME_MS * step, loop=0, optimize=True)
+        _atomic_write(path, write)
+        if path.stat().st_size <= GIF_MAX_BYTES or len(images) <= 2:
+            return
+        step *= 2
+
+
+def execute(spec, out, gif=False):
+    """Run one spec in this process and write its CSV, JSON (and GIF); returns its JSON document."""
+    start = time.perf_counter()
+    config = from_flat(spec.config)
+    loop = ClosedLoop(config)
+    frames = []
+    on_step = None
+    if gif:
+        every = max(1, int(round(GIF_FRAME_PERIOD / config.control_period)))
+        frames.append(loop.world.render(*GIF_SIZE))
+
+        def on_step(obs, out_):
+            if (obs.step + 1) % every == 0:
+                frames.append(loop.world.render(*GIF_SIZE))
+    try:
+        recording = loop.run(spec.duration, on_step=on_step)
+    finally:
+        loop.close()
+    traj = Trajectory.from_recording(recording, spec.damage_at)
+    doc = {
+        'scenario': spec.scenario, 'mechanism': spec.mechanism, 'seed': spec.seed,
+        'duration': spec.duration, 'damage_at': spec.damage_at, 'damaged_legs': list(spec.damaged_legs),
+        'steps': len(recording.rows), 'mass': recording.mass,
+        'metrics': compute_metrics(traj),
+        'wall_time': time.perf_counter() - start,
+        'config': spec.config,
+    }
+    csv_path, json_path, gif_path = paths(out, spec)
+    if gif:
+        save_gif(gif_path, frames)
+    write_csv(csv_path, traj.data)
+    write_json(json_path, doc)          # last: the JSON marks the run complete
+    return doc
+
+
+def _worker(args):
+    spec, out, gif = args
+    return spec, execute(spec, out, gif)
+
+
+def _ignore_sigint():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class Progress:
+    """A one-line progress bar with ETA on a stream (stderr); plain lines when it is not a terminal."""
+
+    def __init__(self, total, stream=None, width=30):
+        self.total, self.done, self.width = total, 0, width
+        self.stream = stream if stream is not None else sys.stderr
+        self.start = time.perf_counter()
+        self.tty = hasattr(self.stream, 'isatty') and self.stream.isatty()
+
+    @staticmethod
+    def _clock(seconds):
+        seconds = int(round(seconds))
+        return f'{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}'
+
+    def update(self, label=''):
+        self.done += 1
+        elapsed = time.perf_counter() - self.start
+        eta = elapsed / self.done * (self.total - self.done)
+        filled = int(self.width * self.done / max(self.total, 1))
+        line = (f'[{"#" * filled}{"." * (self.width - filled)}] {self.done}/{self.total} runs  '
+                f'elapsed {self._clock(elapsed)}  ETA {self._clock(eta)}  {label}')
+        self.stream.write(('\r' + line + '\x1b[K') if self.tty else line + '\n')
+        if self.tty and self.done == self.total:
+            self.stream.write('\n')
+        self.stream.flush()
+
+
+def run_specs(specs, out, jobs=None, gif_spec=None, progress=True):
+    """Run every spec that is not complete under ``out``; returns (number run, number skipped).
+
+    ``jobs`` worker processes (default: all cores; 1 runs in this process). KeyboardInterrupt
+    terminates the workers and propagates; finished runs are kept, partial files removed.
+    """
+    todo = [s for s in specs if not is_complete(out, s, gif=s == gif_spec)]
+    skipped = len(specs) - len(todo)
+    if progress and skipped:
+        print(f'skipping {skipped} finished run(s) under {out}', file=sys.stderr)
+    if not todo:
+        return 0, skipped
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(todo)))
+    bar = Progress(len(todo), stream=None if progress else open(os.devnull, 'w'))
+    tasks = [(s, str(out), s == gif_spec) for s in todo]
+    if jobs == 1:
+        for task in tasks:
+            spec, doc = _worker(task)
+            bar.update(f'{spec.relpath} ({doc["wall_time"]:.1f} s)')
+        return len(todo), skipped
+    context = multiprocessing.get_context('spawn')
+    pool = context.Pool(jobs, initializer=_ignore_sigint, maxtasksperchild=None)
+    try:
+        for spec, doc in pool.imap_unordered(_worker, tasks):
+            bar.update(f'{spec.relpath} ({doc["wall_time"]:.1f} s)')
+        pool.close()
+    except BaseException:
+        pool.terminate()
+        raise
+    finally:
+        pool.join()
+        _remove_partial(out)
+    return len(todo), skipped
+
+
+def _remove_partial(out):
+    """Delete temporary files left by terminated workers."""
+    for tmp in Path(out).rglob('.*.tmp*'):
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+
+
+def load_runs(out):
+    """Every finished run's JSON document under ``out`` (sorted by scenario, mechanism, seed)."""
+    docs = []
+    for path in sorted(Path(out).rglob('seed_*.json')):
+        try:
+            doc = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+        if {'scenario', 'mechanism', 'seed', 'metrics'} <= set(doc):
+            doc['_csv'] = str(path.with_suffix('.csv'))
+            docs.append(doc)
+    return sorted(docs, key=lambda d: (d['scenario'], d['mechanism'], d['seed']))

@@ -1,0 +1,146 @@
+"""The paper's experiments as scenarios, and the runs (scenario x mechanism x seed) they expand to.
+
+Repeats differ only by their seed, which drives the world's small seeded noise (:data:`NOISE`:
+the shipped config has none, so every scenario run applies it). A run's configuration is built
+here, in the parent process, so bad input is refused before anything is written.
+"""
+import itertools
+from dataclasses import dataclass
+
+from ..core.config import load_config, parse_value
+from ..core.legs import parse_legs
+
+MECHANISMS = ('ahm', 'iahm', 'tripod')
+
+# Seeded noise that makes repeats differ (documented in every run's JSON config and in the report).
+NOISE = {'sim.heading_jitter_deg': 1.0, 'sim.motor_noise_rad': 0.005}
+
+DEFAULT_DURATION = 300.0       # s, paper: 5 min
+DEFAULT_DAMAGE_AT = 90.0       # s, paper: 1.5 min
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One paper experiment: its duration, the legs disabled at ``damage_at`` and its repeats."""
+
+    name: str
+    description: str
+    repeats: int
+    damaged_legs: tuple = ()
+
+    @property
+    def damaged(self):
+        return bool(self.damaged_legs)
+
+
+SCENARIOS = {s.name: s for s in (
+    Scenario('walk', 'experiment 1: straight walk on six legs from the same start', 10),
+    Scenario('damage_r2l3', 'experiment 2, case A: R2 and L3 disabled (lifted) at the damage instant', 5,
+             parse_legs('R2,L3')),
+    Scenario('damage_r2r3l3', 'experiment 2, case B: R2, R3 and L3 disabled (lifted) at the damage instant', 5,
+             parse_legs('R2,R3,L3')),
+)}
+
+# Which scenarios each command runs (``sweep`` runs its --scenario, default walk).
+COMMANDS = {
+    'walk': ('walk',),
+    'damage': ('damage_r2l3', 'damage_r2r3l3'),
+    'all': ('walk', 'damage_r2l3', 'damage_r2r3l3'),
+}
+SWEEP_REPEATS = 3
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: where it goes (``<scenario>/<mechanism>/seed_<k>``) and its full flat config."""
+
+    scenario: str               # output name: a scenario, or sweep/<base>/<point>
+    base: str                   # the paper scenario it instantiates
+    mechanism: str
+    seed: int
+    duration: float
+    damage_at: object           # float (s) or None
+    damaged_legs: tuple
+    config: dict                # Config.to_flat(), JSON-compatible
+
+    @property
+    def relpath(self):
+        return f'{self.scenario}/{self.mechanism}/seed_{self.seed}'
+
+
+def damage_schedule(scenario, damage_at):
+    """``damage.schedule`` text of a scenario ("90:L3,R2"), or "" without damage."""
+    return f'{damage_at:g}:{",".join(scenario.damaged_legs)}' if scenario.damaged else ''
+
+
+def parse_assignments(items):
+    """``['a.b=1,2', 'c=x']`` -> ``{'a.b': [1.0, 2.0], 'c': ['x']}`` (typed, order kept)."""
+    grid = {}
+    for item in items or ():
+        key, sep, values = item.partition('=')
+        key = key.strip()
+        if not sep or not key or not values.strip():
+            raise ValueError(f'--set {item!r}: expected KEY=VALUE[,VALUE...]')
+        if key in grid:
+            raise ValueError(f'--set: key {key!r} given twice')
+        grid[key] = [parse_value(key, v) for v in values.split(',')]
+    return grid
+
+
+def _point_name(point):
+    return '+'.join(f'{k}={v}' for k, v in point.items()) or 'default'
+
+
+def build_runs(command, mechanisms, repeats=None, duration=DEFAULT_DURATION, damage_at=DEFAULT_DAMAGE_AT,
+               seed=0, config_path=None, assignments=None, sweep_scenario='walk'):
+    """Every :class:`RunSpec` of a command; ValueError (nothing run) on any bad input.
+
+    ``assignments`` are ``--set`` items: for ``sweep`` they span the grid (each key a list of values),
+    for the other commands each key takes one value and overrides the config.
+    """
+    if command not in (*COMMANDS, 'sweep'):
+        raise ValueError(f'unknown scenario {command!r}; expected one of {", ".join((*COMMANDS, "sweep"))}')
+    for mechanism in mechanisms:
+        if mechanism not in MECHANISMS:
+            raise ValueError(f'unknown mechanism {mechanism!r}; expected one of {", ".join(MECHANISMS)} or all')
+    if not duration > 0:
+        raise ValueError(f'--duration must be positive, got {duration:g}')
+    if repeats is not None and repeats < 1:
+        raise ValueError(f'--repeats must be at least 1, got {repeats}')
+    if seed < 0:
+        raise ValueError(f'--seed must be non-negative, got {seed}')
+    grid = parse_assignments(assignments)
+    if command == 'sweep':
+        if sweep_scenario not in SCENARIOS:
+            raise ValueError(f'unknown sweep scenario {sweep_scenario!r}; expected one of {", ".join(SCENARIOS)}')
+        if not grid:
+            raise ValueError('sweep needs at least one --set KEY=VALUE[,VALUE...]')
+        names = (sweep_scenario,)
+        points = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
+        fixed = {}
+    else:
+        many = [k for k, v in grid.items() if len(v) > 1]
+        if many:
+            raise ValueError(f'--set {many[0]} has several values; a grid is the "sweep" command')
+        names, points, fixed = COMMANDS[command], [None], {k: v[0] for k, v in grid.items()}
+    reserved = {'mechanism', 'seed', 'damage.schedule'} & (set(grid))
+    if reserved:
+        raise ValueError(f'--set {sorted(reserved)[0]}: set by the scenario; use --mechanism/--seed/--damage-at')
+    base = load_config(config_path)
+    runs = []
+    for name in names:
+        scenario = SCENARIOS[name]
+        if scenario.damaged and not 0 < damage_at < duration:
+            raise ValueError(f'--damage-at {damage_at:g} s must be inside the run (0, {duration:g}) s')
+        for point in points:
+            out_name = name if point is None else f'sweep/{name}/{_point_name(point)}'
+            n = repeats or (SWEEP_REPEATS if point is not None else scenario.repeats)
+            for mechanism in mechanisms:
+                for k in range(seed, seed + n):
+                    overrides = {**NOISE, **fixed, **(point or {}), 'mechanism': mechanism, 'seed': k,
+                                 'damage.schedule': damage_schedule(scenario, damage_at)}
+                    config = base.replace(overrides)
+                    runs.append(RunSpec(out_name, name, mechanism, k, float(duration),
+                                        float(damage_at) if scenario.damaged else None,
+                                        scenario.damaged_legs, config.to_flat()))
+    return runs

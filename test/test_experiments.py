@@ -1,0 +1,171 @@
+"""The experiment CLI end to end on short runs: outputs and their columns, resume, determinism, bad input."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from hexapod_hormone.core.config import load_config
+from hexapod_hormone.experiments import runner
+from hexapod_hormone.experiments.cli import main
+from hexapod_hormone.experiments.closed_loop import COLUMNS
+from hexapod_hormone.experiments.metrics import METRICS
+from hexapod_hormone.experiments.scenarios import NOISE, build_runs
+
+SHORT = ['--duration', '3', '--damage-at', '1.5', '--repeats', '1', '--jobs', '1']
+
+
+@pytest.fixture(scope='module')
+def all_short(tmp_path_factory):
+    """``all`` for every mechanism, one 3 s repeat each, damage at 1.5 s."""
+    out = tmp_path_factory.mktemp('all')
+    assert main(['all', *SHORT, '--out', str(out)]) == 0
+    return out
+
+
+def csv_header(path):
+    with open(path) as f:
+        return f.readline().strip().split(',')
+
+
+@pytest.mark.parametrize('scenario', ['walk', 'damage_r2l3', 'damage_r2r3l3'])
+@pytest.mark.parametrize('mechanism', ['ahm', 'iahm', 'tripod'])
+def test_every_scenario_and_mechanism_writes_csv_and_json(all_short, scenario, mechanism):
+    base = all_short / scenario / mechanism
+    assert csv_header(base / 'seed_0.csv') == list(COLUMNS)
+    _, data = runner.read_csv(base / 'seed_0.csv')
+    assert data.shape == (30, len(COLUMNS))                      # 3 s at the 0.1 s control rate
+    assert np.allclose(np.diff(data[:, 0]), 0.1)
+    doc = json.loads((base / 'seed_0.json').read_text())
+    assert doc['config'] == load_config(None, {**NOISE, 'mechanism': mechanism, 'seed': 0,
+                                               'damage.schedule': doc['config']['damage.schedule']}).to_flat()
+    assert doc['config']['sim.motor_noise_rad'] == NOISE['sim.motor_noise_rad']
+    damaged = scenario != 'walk'
+    assert set(doc['metrics']) == {m.name for m in METRICS if damaged or not m.after_damage}
+    enabled = data[:, [COLUMNS.index(f'enabled_{leg}') for leg in ('L3', 'R2', 'R3')]]
+    if damaged:
+        assert doc['config']['damage.schedule'] == ('1.5:L3,R2' if scenario == 'damage_r2l3' else '1.5:L3,R2,R3')
+        assert enabled[data[:, 0] >= 1.5, :2].max() == 0 and enabled[data[:, 0] < 1.5].min() == 1
+    else:
+        assert doc['config']['damage.schedule'] == '' and enabled.min() == 1
+
+
+def test_summary_report_and_figures_are_written(all_short):
+    summary = json.loads((all_short / 'summary.json').read_text())
+    walk = summary['scenarios']['walk']
+    assert set(summary['scenarios']) == {'walk', 'damage_r2l3', 'damage_r2r3l3'}
+    assert walk['iahm']['paper']['distance_x'] == {'mean': 7.74, 'sd': 0.24}
+    assert walk['ahm']['metrics']['distance_x']['n'] == 1
+    report = (all_short / 'report.md').read_text()
+    assert '2.34 ± 0.01' in report and 'sim.motor_noise_rad' in report and 'adaptation time' in report
+    for name in ('bars', 'gait_walk', 'paths_damage_r2l3', 'hormone_damage_r2r3l3'):
+        assert (all_short / 'figures' / f'{name}.png').stat().st_size > 1000
+
+
+def test_rerun_skips_finished_runs_and_redoes_a_missing_one(all_short, capsys):
+    csv = all_short / 'walk' / 'iahm' / 'seed_0.csv'
+    before = csv.stat().st_mtime_ns
+    (all_short / 'walk' / 'ahm' / 'seed_0.json').unlink()
+    assert main(['all', *SHORT, '--out', str(all_short), '--no-figures']) == 0
+    assert '1 run(s) done, 8 skipped' in capsys.readouterr().err
+    assert csv.stat().st_mtime_ns == before
+    assert (all_short / 'walk' / 'ahm' / 'seed_0.json').is_file()
+
+
+def test_a_changed_config_is_not_taken_for_finished(tmp_path):
+    args = ['walk', '--mechanism', 'iahm', '--duration', '1', '--repeats', '1', '--jobs', '1', '--no-figures',
+            '--out', str(tmp_path)]
+    assert main(args) == 0
+    spec = build_runs('walk', ['iahm'], 1, 1.0)[0]
+    assert runner.is_complete(tmp_path, spec)
+    changed = build_runs('walk', ['iahm'], 1, 1.0, assignments=['hormone.gamma=0.001'])[0]
+    assert not runner.is_complete(tmp_path, changed)
+    assert not runner.is_complete(tmp_path, build_runs('walk', ['iahm'], 1, 2.0)[0])
+
+
+def test_same_seed_twice_gives_identical_csv_and_another_seed_does_not(tmp_path):
+    args = ['walk', '--mechanism', 'iahm', '--duration', '2', '--repeats', '1', '--jobs', '1', '--no-figures']
+    for name, seed in (('a', '3'), ('b', '3'), ('c', '4')):
+        assert main([*args, '--seed', seed, '--out', str(tmp_path / name)]) == 0
+    a = (tmp_path / 'a' / 'walk' / 'iahm' / 'seed_3.csv').read_bytes()
+    assert a == (tmp_path / 'b' / 'walk' / 'iahm' / 'seed_3.csv').read_bytes()
+    assert a != (tmp_path / 'c' / 'walk' / 'iahm' / 'seed_4.csv').read_bytes()
+
+
+def test_parallel_workers_write_the_same_runs_as_one_process(tmp_path):
+    args = ['damage', '--mechanism', 'ahm', '--duration', '2', '--damage-at', '1', '--repeats', '1',
+            '--no-figures']
+    assert main([*args, '--jobs', '1', '--out', str(tmp_path / 'serial')]) == 0
+    assert main([*args, '--jobs', '2', '--out', str(tmp_path / 'parallel')]) == 0
+    for case in ('damage_r2l3', 'damage_r2r3l3'):
+        rel = f'{case}/ahm/seed_0.csv'
+        assert (tmp_path / 'serial' / rel).read_bytes() == (tmp_path / 'parallel' / rel).read_bytes()
+
+
+def test_sweep_writes_one_directory_per_grid_point(tmp_path):
+    assert main(['sweep', '--set', 'hormone.decay_convention=clearance,retention', '--set', 'hormone.gamma=0.005',
+                 '--mechanism', 'iahm', '--duration', '1', '--repeats', '1', '--jobs', '1', '--no-figures',
+                 '--out', str(tmp_path)]) == 0
+    points = sorted(p.name for p in (tmp_path / 'sweep' / 'walk').iterdir())
+    assert points == ['hormone.decay_convention=clearance+hormone.gamma=0.005',
+                      'hormone.decay_convention=retention+hormone.gamma=0.005']
+    doc = json.loads((tmp_path / 'sweep' / 'walk' / points[1] / 'iahm' / 'seed_0.json').read_text())
+    assert doc['config']['hormone.decay_convention'] == 'retention' and doc['config']['hormone.gamma'] == 0.005
+    assert set(json.loads((tmp_path / 'summary.json').read_text())['scenarios']) == {
+        f'sweep/walk/{p}' for p in points}
+
+
+def test_interrupt_keeps_finished_runs_and_no_partial_files(tmp_path, monkeypatch, capsys):
+    calls = []
+    original = runner.execute
+
+    def execute_then_interrupt(spec, out, gif=False):
+        calls.append(spec)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return original(spec, out, gif)
+
+    monkeypatch.setattr(runner, 'execute', execute_then_interrupt)
+    args = ['walk', '--mechanism', 'tripod', '--duration', '1', '--repeats', '3', '--jobs', '1', '--out', str(tmp_path)]
+    assert main(args) == 130
+    assert 'interrupted' in capsys.readouterr().err
+    assert sorted(p.name for p in (tmp_path / 'walk' / 'tripod').iterdir()) == ['seed_0.csv', 'seed_0.json']
+    assert not list(tmp_path.rglob('.*tmp*'))
+
+
+def test_gif_of_one_run_is_written_and_small(tmp_path):
+    assert main(['damage', '--mechanism', 'iahm', '--duration', '3', '--damage-at', '1', '--repeats', '1',
+                 '--jobs', '1', '--gif', '--no-figures', '--out', str(tmp_path)]) == 0
+    gifs = list(tmp_path.rglob('*.gif'))
+    assert len(gifs) == 1 and gifs[0].stat().st_size <= runner.GIF_MAX_BYTES
+    from PIL import Image
+    with Image.open(gifs[0]) as image:
+        assert image.format == 'GIF' and image.n_frames == 4          # t = 0 and one frame per second
+
+
+@pytest.mark.parametrize('args, message', [
+    (['jump'], 'invalid choice'),
+    (['walk', '--mechanism', 'hexapod'], 'unknown mechanism'),
+    (['walk', '--set', 'hormone.nope=1'], 'unknown config key'),
+    (['walk', '--set', 'hormone.gamma=abc'], 'not a valid float'),
+    (['walk', '--set', 'hormone.gamma=0.1,0.2'], 'sweep'),
+    (['walk', '--duration', '-5'], 'positive'),
+    (['damage', '--duration', '60', '--damage-at', '90'], 'inside the run'),
+    (['sweep', '--scenario', 'walk'], 'at least one --set'),
+    (['walk', '--repeats', '0'], 'at least 1'),
+    (['walk', '--jobs', '0'], 'at least 1'),
+])
+def test_bad_input_exits_2_with_a_message_and_writes_nothing(tmp_path, capsys, args, message):
+    out = tmp_path / 'out'
+    assert main([*args, '--out', str(out)] if args != ['jump'] else args) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_module_entry_point_runs_and_reports_bad_input(tmp_path):
+    ok = subprocess.run([sys.executable, '-m', 'hexapod_hormone.experiments', '--help'], capture_output=True, text=True)
+    assert ok.returncode == 0 and 'sweep' in ok.stdout
+    bad = subprocess.run([sys.executable, '-m', 'hexapod_hormone.experiments', 'damage', '--duration', '3',
+                          '--out', str(tmp_path / 'x')], capture_output=True, text=True)
+    assert bad.returncode == 2 and 'damage-at' in bad.stderr and not (tmp_path / 'x').exists()

@@ -1,0 +1,137 @@
+"""Metrics on synthetic trajectories with known answers: a straight line, a circle, a fall, damage."""
+import math
+
+import numpy as np
+import pytest
+
+from hexapod_hormone.core.legs import LEGS
+from hexapod_hormone.experiments import metrics as m
+from hexapod_hormone.experiments.closed_loop import COLUMNS
+
+DT = 0.1
+
+
+def trajectory(n, damage_at=None, power=None, mass=8.0, **cols):
+    """A synthetic run of ``n`` control steps; unspecified columns are 0 (contacts 10 N, legs enabled)."""
+    data = np.zeros((n, len(COLUMNS)))
+    data[:, COLUMNS.index('t')] = np.arange(n) * DT
+    data[:, COLUMNS.index('z')] = 0.042
+    for leg in LEGS:
+        data[:, COLUMNS.index(f'contact_{leg}')] = 10.0
+        data[:, COLUMNS.index(f'enabled_{leg}')] = 1.0
+    for name, value in cols.items():
+        data[:, COLUMNS.index(name)] = value
+    return m.Trajectory(data, DT, mass, None if power is None else np.full(n, power), damage_at)
+
+
+def test_straight_line_gives_distance_speed_and_no_drift():
+    n = 3000
+    t = np.arange(n) * DT
+    traj = trajectory(n, power=5.0, x=0.02 * t)
+    values = m.compute_metrics(traj)
+    assert values['distance_x'] == pytest.approx(0.02 * t[-1])
+    assert values['path_length'] == pytest.approx(0.02 * t[-1])
+    assert values['forward_speed'] == pytest.approx(0.02)
+    assert values['heading_drift'] == pytest.approx(0.0)
+    assert values['lateral_drift'] == pytest.approx(0.0)
+    assert values['com_height_mean'] == pytest.approx(4.2)
+    assert values['com_height_sd'] == pytest.approx(0.0, abs=1e-9)
+    assert values['falls'] == 0
+    assert values['cost_of_transport'] == pytest.approx(5.0 * n * DT / (8.0 * m.GRAVITY * 0.02 * t[-1]))
+    assert 'adaptation_time' not in values
+
+
+def test_circle_gives_unwrapped_heading_and_arc_length():
+    n, radius, omega = 3000, 0.5, 2 * math.pi / 100.0      # three full turns in 300 s
+    t = np.arange(n) * DT
+    yaw = omega * t
+    traj = trajectory(n, x=radius * np.sin(yaw), y=radius * (1 - np.cos(yaw)),
+                      yaw=np.angle(np.exp(1j * yaw)))     # wrapped to (-pi, pi] as recorded
+    values = m.compute_metrics(traj)
+    assert values['heading_drift'] == pytest.approx(math.degrees(yaw[-1]), rel=1e-6)
+    assert values['path_length'] == pytest.approx(radius * yaw[-1], rel=1e-4)
+    assert values['distance_x'] == pytest.approx(radius * math.sin(yaw[-1]), abs=1e-9)
+    assert values['cost_of_transport'] is None           # no power recorded
+
+
+def test_heave_and_roll_sd_of_a_sinusoid():
+    n = 2000
+    t = np.arange(n) * DT
+    traj = trajectory(n, z=0.04 + 0.002 * np.sin(2 * math.pi * t / 5.0),
+                      roll=np.radians(3.0) * np.sin(2 * math.pi * t / 5.0))
+    assert m.com_height_mean(traj) == pytest.approx(4.0, abs=1e-6)
+    assert m.com_height_sd(traj) == pytest.approx(0.2 / math.sqrt(2), rel=1e-3)
+    assert m.roll_sd(traj) == pytest.approx(3.0 / math.sqrt(2), rel=1e-3)
+    assert m.pitch_sd(traj) == pytest.approx(0.0)
+
+
+def test_fall_is_counted_once_when_the_trunk_tips_over():
+    n = 500
+    roll = np.radians(np.clip((np.arange(n) - 200) * 1.0, 0, 90))   # tips over from step 200, stays down
+    assert m.falls(trajectory(n, roll=roll)) == 1
+    rock = np.zeros(n)
+    rock[100:150] = rock[300:320] = np.radians(70.0)                 # two separate excursions past 60 deg
+    assert m.falls(trajectory(n, pitch=rock)) == 2
+    assert m.falls(trajectory(n, roll=np.radians(np.full(n, 59.0)))) == 0
+
+
+def test_negative_distance_has_no_cost_of_transport():
+    n = 100
+    assert m.cost_of_transport(trajectory(n, power=5.0, x=-0.001 * np.arange(n))) is None
+
+
+def test_damage_metrics_of_a_turn_that_straightens_out():
+    """Walk 0.02 m/s; damage at 90 s; turn at 3 deg/s for 20 s at half speed; then straight at full speed."""
+    n, td, turn = 3000, 90.0, 20.0
+    t = np.arange(n) * DT
+    rate = np.where((t >= td) & (t < td + turn), math.radians(3.0), 0.0)
+    speed = np.where((t >= td) & (t < td + turn), 0.01, 0.02)
+    yaw = np.concatenate([[0.0], np.cumsum(rate[:-1] * DT)])
+    x = np.concatenate([[0.0], np.cumsum(speed[:-1] * DT)])
+    values = m.compute_metrics(trajectory(n, damage_at=td, x=x, yaw=yaw))
+    assert values['heading_drift_after_damage'] == pytest.approx(60.0, abs=0.01)
+    assert values['speed_before_damage'] == pytest.approx(0.02)
+    assert values['speed_after_damage'] == pytest.approx((x[-1] - x[900]) / (t[-1] - td))
+    # the forward 10 s average rate falls to 0.5 deg/s 10*0.5/3 = 1.67 s before the turn ends
+    assert values['adaptation_time'] == pytest.approx(turn - m.RATE_WINDOW_S * 0.5 / 3.0, abs=0.11)
+
+
+def test_adaptation_time_is_null_when_the_robot_keeps_circling():
+    n, td = 3000, 90.0
+    t = np.arange(n) * DT
+    yaw = np.where(t >= td, math.radians(2.0) * (t - td), 0.0)
+    values = m.compute_metrics(trajectory(n, damage_at=td, x=0.02 * t, yaw=yaw))
+    assert values['adaptation_time'] is None
+    assert values['heading_drift_after_damage'] == pytest.approx(2.0 * (t[-1] - td), rel=1e-6)
+
+
+def test_hormone_drop_at_damage():
+    n, td = 3000, 90.0
+    t = np.arange(n) * DT
+    hc = np.where(t < td, 0.4, 0.25)
+    assert m.concentration_change_after_damage(trajectory(n, damage_at=td, H_C=hc)) == pytest.approx(-0.15)
+
+
+def test_gait_metrics_of_a_side_synchronous_gait():
+    """Left legs all swing in the same 20 % of a 10-step cycle, right legs half a cycle later."""
+    n = 1000
+    phase = np.arange(n) % 10
+    cols = {}
+    for leg in LEGS:
+        swing = (phase < 2) if leg[0] == 'L' else ((phase >= 5) & (phase < 7))
+        cols[f'contact_{leg}'] = np.where(swing, 0.0, 15.0)
+    traj = trajectory(n, **cols)
+    assert m.duty_factor(traj) == pytest.approx(0.8)
+    assert m.side_swing_sync(traj) == pytest.approx(0.4)
+
+
+def test_summary_ignores_nulls_and_uses_sample_sd():
+    s = m.summarise([1.0, 3.0, None])
+    assert s == {'mean': 2.0, 'sd': pytest.approx(math.sqrt(2.0)), 'n': 2, 'null': 1}
+    assert m.summarise([None]) == {'mean': None, 'sd': None, 'n': 0, 'null': 1}
+    assert m.summarise([2.5])['sd'] == 0.0
+
+
+def test_every_metric_has_a_definition_and_unit():
+    for metric in m.METRICS:
+        assert metric.definition and metric.unit
