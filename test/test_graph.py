@@ -26,6 +26,7 @@ from hexapod_hormone.sim.world import World
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 VOLATILE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+DEEP = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)  # every live sample, none replaced
 
 TOPICS = {
     '/clock': 'rosgraph_msgs/msg/Clock',
@@ -204,6 +205,8 @@ def test_pause_holds_sim_time_and_resume_continues(graph):
 def test_reset_restarts_sim_time_and_hormone(graph):
     _, probe = graph
     odom = probe.collect(Odometry, '/hexapod/odom', VOLATILE)
+    concentration = probe.collect(Float64, '/hormone/concentration', DEEP)
+    assert probe.spin_until(lambda: concentration and concentration[-1].data > 0.05, timeout=10)
     before = sim_time(probe)
     assert before > 1.0
     response = probe.call(Trigger, '/hexapod_sim/reset', Trigger.Request())
@@ -211,6 +214,7 @@ def test_reset_restarts_sim_time_and_hormone(graph):
     assert sim_time(probe) < before
     assert probe.spin_until(lambda: any(m.header.stamp.sec == 0 and m.header.stamp.nanosec == 0 for m in odom),
                             timeout=10)
+    assert probe.spin_until(lambda: 0.0 in [m.data for m in concentration], timeout=10)  # H_C(0) = 0 again
     first = next(m for m in odom if m.header.stamp.sec == 0 and m.header.stamp.nanosec == 0)
     with World(Config()) as world:
         start = world.reset().position

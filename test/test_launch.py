@@ -69,3 +69,20 @@ def test_lockstep_graph_run_equals_the_in_process_run(tmp_path):
                  'receptor_R1'):
         assert np.array_equal(record[name][:steps], column[name]), name
     assert np.ptp(column['x']) > 0.1 and len(set(column['MI_L1'])) > 5  # it walked and adapted
+
+
+def test_realtime_mode_follows_the_wall_clock(tmp_path):
+    graph = Graph(tmp_path / 'run', '--duration', '4', '--timing', 'realtime', '--damage', 'none')
+    probe = Probe(graph.domain)
+    clock = probe.collect(Clock, '/clock', QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    try:
+        assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 1, timeout=60), graph.log('hexapod_sim')
+        wall0, sim0 = time.monotonic(), clock[-1].clock.sec + clock[-1].clock.nanosec * 1e-9
+        assert probe.spin_until(lambda: clock[-1].clock.sec >= 3, timeout=10)
+        sim1 = clock[-1].clock.sec + clock[-1].clock.nanosec * 1e-9
+        rate = (sim1 - sim0) / (time.monotonic() - wall0)
+    finally:
+        probe.close()
+    assert 0.7 <= rate <= 1.1  # sim seconds per wall second; lock-step would run many times faster
+    assert graph.wait(timeout=30) == 0, graph.output
+    assert 'tick lateness over' in graph.log('hexapod_sim')
