@@ -41,6 +41,9 @@ def test_every_scenario_and_mechanism_writes_csv_and_json(all_short, scenario, m
     assert doc['config'] == load_config(None, {**NOISE, 'mechanism': mechanism, 'seed': 0,
                                                'damage.schedule': doc['config']['damage.schedule']}).to_flat()
     assert doc['config']['sim.motor_noise_rad'] == NOISE['sim.motor_noise_rad']
+    assert doc['metrics']['falls'] == 0 and doc['metrics']['com_height_mean'] == pytest.approx(3.8, abs=0.4)
+    if mechanism == 'tripod':
+        assert doc['metrics']['distance_x'] > 0.02   # the fixed tripod walks forward from the first step
     damaged = scenario != 'walk'
     assert set(doc['metrics']) == {m.name for m in METRICS if damaged or not m.after_damage}
     enabled = data[:, [COLUMNS.index(f'enabled_{leg}') for leg in ('L3', 'R2', 'R3')]]
@@ -146,6 +149,7 @@ def test_gif_of_one_run_is_written_and_small(tmp_path):
 
 @pytest.mark.parametrize('args, message', [
     (['jump'], 'invalid choice'),
+    (['damage', '--duration', '3', '--damage-at', '2.95'], 'must be inside the run: (0, 2.9] s'),
     (['walk', '--mechanism', 'hexapod'], 'unknown mechanism'),
     (['walk', '--set', 'hormone.nope=1'], 'unknown config key'),
     (['walk', '--set', 'hormone.gamma=abc'], 'not a valid float'),
@@ -158,7 +162,7 @@ def test_gif_of_one_run_is_written_and_small(tmp_path):
 ])
 def test_bad_input_exits_2_with_a_message_and_writes_nothing(tmp_path, capsys, args, message):
     out = tmp_path / 'out'
-    assert main([*args, '--out', str(out)] if args != ['jump'] else args) == 2
+    assert main([*args, '--out', str(out)]) == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
 

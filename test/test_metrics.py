@@ -37,7 +37,7 @@ def test_straight_line_gives_distance_speed_and_no_drift():
     assert values['com_height_mean'] == pytest.approx(4.2)
     assert values['com_height_sd'] == pytest.approx(0.0, abs=1e-9)
     assert values['falls'] == 0
-    assert values['cost_of_transport'] == pytest.approx(5.0 * n * DT / (8.0 * m.GRAVITY * 0.02 * t[-1]))
+    assert values['cost_of_transport'] == pytest.approx(5.0 * (n - 1) * DT / (8.0 * m.GRAVITY * 0.02 * t[-1]))
     assert 'adaptation_time' not in values
 
 

@@ -52,11 +52,6 @@ class Trajectory:
     def t(self):
         return self.col('t')
 
-    @property
-    def duration(self):
-        """Recorded time span (s): number of control steps times the control period."""
-        return len(self.data) * self.control_period
-
     def damage_index(self):
         """Index of the first row at or after the damage instant."""
         return int(np.searchsorted(self.t, self.damage_at - 1e-9))
@@ -131,12 +126,13 @@ def cost_of_transport(traj):
     """Cost of transport: sum_k |tau*omega|_k * dt / (m * g * distance along X); null if distance <= 0.
 
     Joint power summed over all joints and averaged over the control step (World's ``power``), m the
-    robot's total mass.
+    robot's total mass. The energy is that of the n-1 steps between the first and the last recorded
+    row, over which the distance is measured.
     """
     d = distance_x(traj)
-    if traj.power is None or len(traj.power) == 0 or d <= 0:
+    if traj.power is None or len(traj.power) < 2 or d <= 0:
         return None
-    energy = float(np.sum(traj.power) * traj.control_period)
+    energy = float(np.sum(traj.power[:len(traj.data) - 1]) * traj.control_period)
     return energy / (traj.mass * GRAVITY * d)
 
 

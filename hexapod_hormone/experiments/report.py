@@ -3,7 +3,7 @@ import math
 from pathlib import Path
 
 from . import metrics as m
-from .runner import write_json
+from .runner import _atomic_write, write_json
 from .scenarios import MECHANISMS, NOISE
 
 
@@ -126,6 +126,6 @@ def write_report(out, summary_doc, figures=()):
     lines += ['', 'Thresholds: ' + ', '.join(f'{k} = {v:g}' for k, v in summary_doc['thresholds'].items()) + '.',
               '']
     path = out / 'report.md'
-    path.write_text('\n'.join(lines))
+    _atomic_write(path, lambda f: f.write('\n'.join(lines).encode()))
     return path
 

@@ -51,10 +51,12 @@ def write_json(path, doc):
 
 
 def read_csv(path):
-    """(header tuple, (n, columns) array) of a run CSV."""
+    """(header tuple, (n, columns) array) of a run CSV; the header must be exactly :data:`COLUMNS`."""
     with open(path) as f:
         header = tuple(f.readline().strip().split(','))
-    return header, np.loadtxt(path, delimiter=',', skiprows=1, ndmin=2)
+    if header != COLUMNS:
+        raise ValueError(f'{path}: header is not the run-record columns')
+    return header, np.loadtxt(path, delimiter=',', skiprows=1, ndmin=2).reshape(-1, len(COLUMNS))
 
 
 def paths(out, spec):
@@ -117,6 +119,7 @@ def execute(spec, out, gif=False):
         'config': spec.config,
     }
     csv_path, json_path, gif_path = paths(out, spec)
+    json_path.unlink(missing_ok=True)   # a stale JSON must not vouch for the new CSV
     if gif:
         save_gif(gif_path, frames)
     write_csv(csv_path, traj.data)

@@ -130,8 +130,9 @@ def build_runs(command, mechanisms, repeats=None, duration=DEFAULT_DURATION, dam
     runs = []
     for name in names:
         scenario = SCENARIOS[name]
-        if scenario.damaged and not 0 < damage_at < duration:
-            raise ValueError(f'--damage-at {damage_at:g} s must be inside the run (0, {duration:g}) s')
+        last = duration - base.control_period   # time of the last recorded step
+        if scenario.damaged and not 0 < damage_at <= last:
+            raise ValueError(f'--damage-at {damage_at:g} s must be inside the run: (0, {last:g}] s')
         for point in points:
             out_name = name if point is None else f'sweep/{name}/{_point_name(point)}'
             n = repeats or (SWEEP_REPEATS if point is not None else scenario.repeats)

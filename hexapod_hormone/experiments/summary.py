@@ -5,15 +5,12 @@ import sys
 import numpy as np
 
 from ..core.record import COLUMNS
+from .runner import read_csv
 
 
 def load_record(path):
     """A record CSV as ``{column: array}``; its header must be exactly :data:`COLUMNS`."""
-    with open(path) as f:
-        header = f.readline().strip().split(',')
-    if tuple(header) != COLUMNS:
-        raise ValueError(f'{path}: header is not the run-record columns')
-    data = np.loadtxt(path, delimiter=',', skiprows=1, ndmin=2).reshape(-1, len(COLUMNS))
+    _, data = read_csv(path)
     return {name: data[:, i] for i, name in enumerate(COLUMNS)}
 
 
