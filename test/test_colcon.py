@@ -61,8 +61,9 @@ def test_installed_executables_start_nodes_with_remaps_and_parameters(install):
         assert probe.spin_until(lambda: wanted <= set(probe.node.get_node_names()), timeout=60)
         assert probe.spin_until(lambda: '/test/odom' in probe.topics(), timeout=10)
         values = probe.call(GetParameters, '/cpg_R2/get_parameters',
-                            GetParameters.Request(names=['leg', 'mechanism', 'use_sim_time'])).values
-        assert [values[0].string_value, values[1].string_value, values[2].bool_value] == ['R2', 'ahm', True]
+                            GetParameters.Request(names=['leg', 'mechanism', 'use_sim_time', 'hormone.mi_gain'])).values
+        assert [values[0].string_value, values[1].string_value, values[2].bool_value, values[3].double_value] == \
+            ['R2', 'ahm', True, 0.17]
         mode = probe.call(GetParameters, '/damage_injector/get_parameters',
                           GetParameters.Request(names=['damage.mode'])).values[0]
         assert mode.string_value == 'limp'

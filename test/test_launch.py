@@ -54,8 +54,11 @@ def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tm
 
 def test_lockstep_graph_run_equals_the_in_process_run(tmp_path):
     duration = 20.0
+    # non-default values in every section: a node that ignored its key would diverge from the runner
+    overrides = ['sim.motor_noise_rad=0.002', 'hormone.mi_gain=0.16', 'hormone.gamma=0.002', 'cpg.bias=0.001',
+                 'receptors.slot_steps=15', 'hormone.contact_signal=binary', 'sim.foot_friction=1.4']
     graph = Graph(tmp_path / 'run', '--duration', str(duration), '--damage', 'none', '--seed', '3',
-                  '--set', 'sim.motor_noise_rad=0.002')
+                  *[arg for item in overrides for arg in ('--set', item)])
     assert graph.wait(timeout=240) == 0, graph.output
     record = load_record(tmp_path / 'run' / 'record.csv')
     config = load_config(tmp_path / 'run' / 'params.yaml')

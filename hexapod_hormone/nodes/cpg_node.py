@@ -18,6 +18,7 @@ from .entry import read_string_parameter, run
 from .params import ConfigParameters, StartupError
 
 LEG_DESCRIPTION = f'which leg this node drives (required): one of {", ".join(LEGS)}'
+MI_KEYS = ('hormone.mi_gain', 'hormone.mi_offset', 'hormone.mi_min', 'hormone.mi_max')  # Eq. 4, used here
 BACKWARD_JUMP = JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1), on_clock_change=True)
 
 
@@ -32,8 +33,7 @@ class CpgNode(Node):
         self.declare_parameter('leg', leg, ParameterDescriptor(description=LEG_DESCRIPTION, read_only=True))
         self.leg = leg
         self.params = ConfigParameters(self, ('mechanism', 'control_period', 'cpg.', 'receptors.', 'tripod.',
-                                              'hormone.mi_'), writable={'hormone.mi_gain', 'hormone.mi_offset'},
-                                       on_change=self._on_config)
+                                              *MI_KEYS), writable=MI_KEYS, on_change=self._on_config)
         self.controller = LegController(leg, self.params.config)
         self.step = None
         self.command_pub = self.create_publisher(JointState, ifc.leg_topic(leg, 'joint_command'), ifc.LATCHED)

@@ -1,0 +1,108 @@
+"""The nodes' pure helpers and the parameter layer, in one process (no subprocesses, no DDS peers)."""
+import math
+
+import numpy as np
+import pytest
+import rclpy
+from rcl_interfaces.msg import ParameterType
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from graph_harness import new_domain
+from hexapod_hormone.core.config import Config
+from hexapod_hormone.core.legs import joint_names
+from hexapod_hormone.nodes.params import ConfigParameters, StartupError, select_keys
+from hexapod_hormone.nodes.sim_node import body_twist, parse_command, stamp
+
+
+@pytest.mark.parametrize('step,period,sec,nanosec', [(0, 0.1, 0, 0), (3, 0.1, 0, 300_000_000),
+                                                      (12345, 0.1, 1234, 500_000_000), (7, 0.05, 0, 350_000_000)])
+def test_stamp_is_exact_integer_nanoseconds(step, period, sec, nanosec):
+    t = stamp(step, period)
+    assert (t.sec, t.nanosec) == (sec, nanosec)
+
+
+def test_parse_command_accepts_a_well_formed_command():
+    msg = JointState(name=list(joint_names('R2')), position=[0.1, 0.8, -2.1])
+    assert parse_command('R2', msg).tolist() == [0.1, 0.8, -2.1]
+
+
+@pytest.mark.parametrize('names,positions,problem', [
+    (['R2_TC', 'R2_CTr'], [0.1, 0.8], 'joint names'),
+    (list(joint_names('L1')), [0.1, 0.8, -2.1], 'joint names'),   # another leg's command
+    (list(joint_names('R2')), [0.1, 0.8, -2.1, 0.0], '4 positions, expected 3'),
+    (list(joint_names('R2')), [0.1, math.inf, -2.1], 'non-finite'),
+])
+def test_parse_command_refuses_malformed_commands(names, positions, problem):
+    with pytest.raises(ValueError, match=problem):
+        parse_command('R2', JointState(name=names, position=positions))
+
+
+class _Obs:
+    def __init__(self, yaw, linear, angular):
+        self.orientation = (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
+        self.linear_velocity, self.angular_velocity = np.array(linear), np.array(angular)
+
+
+def test_body_twist_rotates_world_velocity_into_the_trunk_frame():
+    linear, angular = body_twist(_Obs(math.pi / 2, [0.0, 0.2, 0.0], [0.0, 0.0, 0.3]))
+    assert linear == pytest.approx([0.2, 0.0, 0.0]) and angular == pytest.approx([0.0, 0.0, 0.3])
+
+
+def test_select_keys_takes_sections_and_single_keys():
+    assert select_keys(('mechanism', 'hormone.mi_gain')) == ['mechanism', 'hormone.mi_gain']
+    assert select_keys(('hormone.mi_',)) == []  # a prefix is a whole section ending in '.'
+    assert 'hormone.alpha' in select_keys(('hormone.',)) and 'seed' not in select_keys(('hormone.',))
+
+
+@pytest.fixture
+def context():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=new_domain())
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def make_node(context, name='params_test', overrides=()):
+    return rclpy.create_node(name, context=context, parameter_overrides=list(overrides),
+                             automatically_declare_parameters_from_overrides=False)
+
+
+def test_parameters_are_declared_with_description_range_and_read_only_flag(context):
+    node = make_node(context)
+    ConfigParameters(node, ('hormone.',), writable={'hormone.gamma'})
+    gamma = node.describe_parameter('hormone.gamma')
+    window = node.describe_parameter('hormone.window')
+    convention = node.describe_parameter('hormone.decay_convention')
+    assert gamma.description == 'binding rate gamma_i of Eq. 3 (all legs)' and not gamma.read_only
+    assert (gamma.floating_point_range[0].from_value, gamma.floating_point_range[0].to_value) == (0.0, 1.0)
+    assert window.read_only and window.integer_range[0].from_value == 2
+    assert convention.additional_constraints == 'one of: clearance, retention'
+    assert node.get_parameter('hormone.alpha').type_ == Parameter.Type.DOUBLE
+    node.destroy_node()
+
+
+def test_overrides_build_the_config_and_bad_overrides_refuse_to_start(context):
+    node = make_node(context, overrides=[Parameter('hormone.gamma', value=0.002)])
+    assert ConfigParameters(node, ('hormone.',)).config.hormone.gamma == 0.002
+    node.destroy_node()
+    for bad in (Parameter('hormone.gamma', value=2.0), Parameter('hormone.contact_signal', value='both')):
+        node = make_node(context, 'params_bad', overrides=[bad])
+        with pytest.raises(StartupError, match=bad.name):
+            ConfigParameters(node, ('hormone.',))
+        node.destroy_node()
+
+
+def test_runtime_set_is_validated_through_the_config_and_applied_only_when_valid(context):
+    node = make_node(context)
+    changes = []
+    params = ConfigParameters(node, ('hormone.',), writable={'hormone.gamma', 'hormone.mi_min'},
+                              on_change=lambda config, keys: changes.append(keys))
+    refused = node.set_parameters([Parameter('hormone.mi_min', value=0.5)])[0]
+    assert not refused.successful and 'must not exceed hormone.mi_max' in refused.reason
+    assert params.config.hormone.mi_min == 0.02 and node.get_parameter('hormone.mi_min').value == 0.02
+    assert not node.set_parameters([Parameter('hormone.window', value=10)])[0].successful
+    assert node.set_parameters([Parameter('hormone.gamma', value=0.001)])[0].successful
+    assert params.config.hormone.gamma == 0.001 and changes == [{'hormone.gamma'}]
+    assert params.config == Config().replace({'hormone.gamma': 0.001})
+    node.destroy_node()
