@@ -18,7 +18,7 @@ usage: scripts/launch.sh [options]
   --gui             open the PyBullet window
   --domain-id N     ROS_DOMAIN_ID for this run           (default: inherited, else 0)
   --config FILE     parameters file                      (default: the package's config/hexapod.yaml)
-  --out DIR         run folder                           (default runs/<date>-<mechanism>)
+  --out DIR         run folder                           (default ./runs/<date>-<mechanism>)
   --record FILE     CSV record path                      (default <run folder>/record.csv)
   --set KEY=VALUE   any other config key, repeatable (e.g. --set hormone.gamma=0.001)
 EOF
@@ -49,9 +49,9 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST
 
 # How to start an executable: `ros2 run` when a ros2 CLI knows the package, else an installed
 # prefix on AMENT_PREFIX_PATH, else this checkout's .venv (created on first use).
-use_ros2=0 prefix="" python=python3
+use_ros2=0 prefix="" python=""
 if command -v ros2 >/dev/null 2>&1 && ros2 pkg prefix hexapod_hormone >/dev/null 2>&1; then
-  use_ros2=1
+  use_ros2=1 prefix="$(ros2 pkg prefix hexapod_hormone)/lib/hexapod_hormone"
 else
   IFS=: read -r -a prefixes <<< "${AMENT_PREFIX_PATH:-}"
   for p in "${prefixes[@]+"${prefixes[@]}"}"; do
@@ -62,11 +62,16 @@ else
     prefix="$here/.venv/bin" python="$here/.venv/bin/python"
   fi
 fi
+# The interpreter the package was installed for (the executables' shebang) runs the helper modules.
+if [ -z "$python" ]; then
+  python="$(sed -n '1s/^#!//p' "$prefix/sim_node")"
+  case "$python" in *" "*|"") python=python3 ;; esac
+fi
 command_of() {  # command_of EXE: sets the array cmd to the command that runs EXE
   if [ "$use_ros2" = 1 ]; then cmd=(ros2 run hexapod_hormone "$1"); else cmd=("$prefix/$1"); fi
 }
 
-out="${out:-$here/runs/$(date +%Y%m%d-%H%M%S)-$mechanism}"
+out="${out:-$PWD/runs/$(date +%Y%m%d-%H%M%S)-$mechanism}"
 mkdir -p "$out/logs"
 record="${record:-$out/record.csv}"
 params="$out/params.yaml"
@@ -100,6 +105,7 @@ trap 'stop_all' INT TERM
 
 ros=(--ros-args --params-file "$params")
 echo "launch.sh: $mechanism, $timing, duration ${duration}s, damage '${damage:-none}', domain ${ROS_DOMAIN_ID:-0} -> $out"
+if [ "$use_ros2" = 1 ]; then echo "launch.sh: executables via ros2 run ($prefix)"; else echo "launch.sh: executables from $prefix"; fi
 rec_args=(--out "$record"); [ "$duration" != 0 ] && rec_args+=(--duration "$duration")
 command_of recorder
 "${cmd[@]}" "${rec_args[@]}" "${ros[@]}" 2>&1 >"$out/logs/recorder.log" &

@@ -89,3 +89,16 @@ def test_installed_executable_refuses_bad_parameters_with_exit_code_2(install, e
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 2 and message in out, out
     assert 'Traceback' not in out
+
+
+def test_installed_launch_script_runs_the_installed_graph(install, tmp_path):
+    script = (f'source {install}/setup.bash && cd {tmp_path} && '
+              f'{install}/hexapod_hormone/share/hexapod_hormone/scripts/launch.sh --duration 2 --damage 1:R2')
+    result = subprocess.run(['bash', '-c', script], env=ros_env(new_domain()), capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr
+    (run,) = (tmp_path / 'runs').iterdir()
+    lines = (run / 'record.csv').read_text().splitlines()
+    assert len(lines) == 1 + 21 and lines[-1].startswith('2.0,')
+    assert (run / 'summary.png').is_file()
+    assert f'executables from {install}/hexapod_hormone/lib/hexapod_hormone' in result.stdout
