@@ -10,7 +10,6 @@ Usage: .venv/bin/python bench/graph_rtf.py [--seconds 60] [--realtime-seconds 20
 import argparse
 import os
 import re
-import subprocess
 import sys
 import tempfile
 import time

@@ -26,9 +26,6 @@ class Recording:
         """(n, len(COLUMNS)) float array."""
         return np.array(self.rows, dtype=float).reshape(-1, len(COLUMNS))
 
-    def column(self, name):
-        return self.array()[:, COLUMNS.index(name)]
-
 
 def record_row(obs, out, enabled):
     """One CSV row from an observation at t_k and the controller output of step k."""

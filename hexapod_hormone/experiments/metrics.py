@@ -271,7 +271,6 @@ METRICS = (
     Metric('concentration_change_after_damage', concentration_change_after_damage, '-',
            'H_C change at damage', True),
 )
-METRIC_BY_NAME = {m.name: m for m in METRICS}
 
 # What the paper reports (MODEL.md §7): (scenario, mechanism, metric) -> (mean, SD).
 PAPER = {
