@@ -1,7 +1,9 @@
-"""Benchmark of the ROS graph started by scripts/launch.sh (headless), measured in one run:
+"""Benchmark of the ROS graph (headless), measured in one run:
 
-- lock-step real-time factor over --seconds of sim time (target >= 10, aim 20), next to the
-  in-process closed loop over the same sim time (the graph's overhead as a ratio);
+- lock-step real-time factor of the nine nodes (sim, six CPGs, gland, damage injector) over
+  --seconds of sim time (target >= 10, aim 20), timed from /clock by a probe; the same with
+  scripts/launch.sh's recorder attached (it subscribes to 28 topics); and the in-process closed
+  loop over the same sim time (the graph's overhead as a ratio);
 - real-time mode tick lateness p50 / p99 (target p99 <= 5 ms), from the sim node's own log;
 - total resident memory (RSS) of the graph's processes (target <= 1.5 GB).
 
@@ -10,6 +12,7 @@ Usage: .venv/bin/python bench/graph_rtf.py [--seconds 60] [--realtime-seconds 20
 import argparse
 import os
 import re
+import subprocess
 import sys
 import tempfile
 import time
@@ -17,7 +20,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
-from graph_harness import Graph  # noqa: E402
+from graph_harness import VENV_BIN, Graph, Probe, ros_env  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from hexapod_hormone.core.config import load_config  # noqa: E402
 from hexapod_hormone.experiments.closed_loop import ClosedLoop  # noqa: E402
@@ -42,7 +47,7 @@ def sim_seconds(record):
 def graph_run(out, seconds, timing):
     """Run a graph for ``seconds`` of sim time; returns (wall s from first step, peak RSS MB)."""
     graph = Graph(out, '--duration', str(seconds), '--damage', 'none', '--timing', timing,
-                  domain=int(os.environ.get('ROS_DOMAIN_ID', '0')) + 7)
+                  domain=int(os.environ.get('ROS_DOMAIN_ID', '0')) + (7 if timing == 'lockstep' else 8))
     record, peak, first = out / 'record.csv', 0.0, None
     while graph.proc.poll() is None:
         if first is None and record.exists() and sim_seconds(record) > 0:
@@ -54,13 +59,43 @@ def graph_run(out, seconds, timing):
     return (end - first[0]) / max(sim_seconds(record) - first[1], 1e-9), peak, graph
 
 
+def nine_nodes(seconds, domain):
+    """Start the nine nodes with the shipped parameters; returns (RTF from /clock, peak RSS MB)."""
+    params = str(ROOT / 'config' / 'hexapod.yaml')
+    commands = [['sim_node'], *[['cpg_node', '-p', f'leg:={leg}'] for leg in ('L1', 'L2', 'L3', 'R1', 'R2', 'R3')],
+                ['hormone_node'], ['damage_injector']]
+    procs = [subprocess.Popen([str(VENV_BIN / c[0]), '--ros-args', '--params-file', params, *c[1:]],
+                              env=ros_env(domain), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+             for c in commands]
+    probe = Probe(domain)
+    clock = probe.collect(Clock, '/clock', QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+
+    def now():
+        return clock[-1].clock.sec + clock[-1].clock.nanosec * 1e-9 if clock else 0.0
+    try:
+        probe.spin_until(lambda: now() > 1.0, timeout=120)
+        wall0, sim0 = time.monotonic(), now()
+        probe.spin_until(lambda: now() >= sim0 + seconds, timeout=30 * seconds)
+        rtf = (now() - sim0) / (time.monotonic() - wall0)
+        peak = rss_mb([p.pid for p in procs])
+    finally:
+        probe.close()
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            p.wait(timeout=10)
+    return rtf, peak
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--seconds', type=float, default=60.0)
     parser.add_argument('--realtime-seconds', type=float, default=20.0)
     options = parser.parse_args()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    domain = int(os.environ.get('ROS_DOMAIN_ID', '0')) + 5
     with tempfile.TemporaryDirectory() as tmp:
+        nine_rtf, nine_rss = nine_nodes(options.seconds, domain)
         wall_per_sim, peak, _ = graph_run(Path(tmp) / 'lockstep', options.seconds, 'lockstep')
         loop = ClosedLoop(load_config())
         start = time.perf_counter()
@@ -70,15 +105,17 @@ def main():
         _, rt_peak, rt_graph = graph_run(Path(tmp) / 'realtime', options.realtime_seconds, 'realtime')
         late = re.search(r'tick lateness over (\d+) ticks: p50 ([\d.]+) ms, p99 ([\d.]+) ms, max ([\d.]+) ms',
                          rt_graph.log('hexapod_sim'))
-    print(f'lock-step graph:   {options.seconds:.0f} s sim, RTF {1 / wall_per_sim:.1f} (target >= 10)')
-    print(f'in-process loop:   RTF {1 / in_process:.1f}; graph / in-process wall time = '
-          f'{wall_per_sim / in_process:.2f}')
+    print(f'lock-step, nine nodes:      {options.seconds:.0f} s sim, RTF {nine_rtf:.1f} (target >= 10, aim 20)')
+    print(f'lock-step, launch.sh graph: RTF {1 / wall_per_sim:.1f} (nine nodes + recorder)')
+    print(f'in-process loop:            RTF {1 / in_process:.1f}; nine-node graph / in-process wall time = '
+          f'{(1 / nine_rtf) / in_process:.2f}')
     if late:
         print(f'real-time ticks:   {late[1]} ticks, lateness p50 {late[2]} ms, p99 {late[3]} ms, '
               f'max {late[4]} ms (target p99 <= 5 ms)')
     else:
         print('real-time ticks:   lateness summary not found in the sim log')
-    print(f'memory:            peak total RSS {max(peak, rt_peak):.0f} MB over the graph processes (target <= 1536)')
+    print(f'memory:            total RSS of the nine nodes {nine_rss:.0f} MB (target <= 1536); '
+          f'launch.sh graph peak {max(peak, rt_peak):.0f} MB')
 
 
 if __name__ == '__main__':
