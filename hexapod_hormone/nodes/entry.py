@@ -1,51 +1,52 @@
 """The Jazzy entry-point pattern shared by every executable."""
 import os
+import signal
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from .params import StartupError
 
 
-def spin_events(node):
-    """Spin on the C++ events executor: far less per-callback overhead than rclpy's Python one.
-
-    A ``spin_once`` loop, because this rclpy's ``EventsExecutor.spin()`` never fires timers.
-    """
+def _executor(node):
+    """rclpy's C++ events executor (far less overhead per callback than the Python one), or the
+    classic single-threaded executor with ``HEXAPOD_EXECUTOR=single``."""
+    if os.environ.get('HEXAPOD_EXECUTOR') == 'single':
+        return SingleThreadedExecutor(context=node.context)
     from rclpy.experimental import EventsExecutor
-    executor = EventsExecutor(context=node.context)
-    executor.add_node(node)
-    try:
-        while rclpy.ok(context=node.context):
-            executor.spin_once(timeout_sec=0.1)
-    finally:
-        executor.shutdown()
+    return EventsExecutor(context=node.context)
 
 
-def run(make_node, args=None, spin=None):
-    """``rclpy.init``, build the node, ``spin`` it until Ctrl-C / SIGTERM / shutdown, clean up.
+def run(make_node, args=None, done=None):
+    """``rclpy.init``, build the node, spin it until SIGINT / SIGTERM (or ``done(node)``), clean up.
 
-    Returns the process exit code: 0 on a normal or signalled stop, 2 when the node refused its
-    parameters (the reason is printed).
+    The signals only set a flag: the spin loop stops between two callbacks and the node is
+    destroyed before the context shuts down, so no callback ever publishes on a dead context and
+    Ctrl-C prints no traceback. The loop uses ``spin_once`` because this rclpy's
+    ``EventsExecutor.spin()`` never fires timers. Returns the exit code: 0 on a normal or
+    signalled stop, 2 when the node refused its parameters (the reason is printed).
     """
-    if spin is None:
-        spin = rclpy.spin if os.environ.get('HEXAPOD_EXECUTOR') == 'single' else spin_events
-    rclpy.init(args=args)
-    node = None
+    stop = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.append(True))
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = executor = None
     try:
         node = make_node()
-        spin(node)
+        executor = _executor(node)
+        executor.add_node(node)
+        while not stop and rclpy.ok(context=node.context) and not (done and done(node)):
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except StartupError as exc:
         print(f'[ERROR] {exc}', file=sys.stderr)
         return 2
-    except Exception:
-        if rclpy.ok():
-            raise
-        # a signal shut the context down while a callback was publishing: a normal stop
     finally:
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

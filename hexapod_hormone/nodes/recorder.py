@@ -97,11 +97,7 @@ def main(args=None):
     if options.duration is not None and not options.duration > 0:
         parser.error('--duration must be > 0')
 
-    def spin_until_done(node):
-        while rclpy.ok() and not node.done:
-            rclpy.spin_once(node, timeout_sec=0.1)
-    return run(lambda: Recorder(options.out, options.duration), args, spin=spin_until_done)
-
+    return run(lambda: Recorder(options.out, options.duration), args, done=lambda node: node.done)
 
 if __name__ == '__main__':
     raise SystemExit(main())

@@ -27,6 +27,7 @@ from .params import ConfigParameters
 
 WAIT_WARNING_S = 1.0      # hold this long before naming the missing legs
 RESET_GRACE_S = 0.3       # after a reset, let every node see the clock jump before step 0
+STARTUP_SETTLE_S = 0.5    # lock-step: once every chain endpoint exists, let observers match too
 
 
 def stamp(step, control_period):
@@ -76,7 +77,41 @@ class SimNode(Node):
         self._create_interfaces()
         self.get_logger().info(f'{config.timing} mode, {config.mechanism}, physics dt '
                                f'{config.physics_dt * 1e3:.3f} ms, {"GUI" if config.gui else "headless"}')
-        self._start(self.world.reset(), grace=False)
+        self.obs = self.world.reset()
+        if self.lockstep:
+            self.ready_since, self.last_warning = None, 0.0
+            self.startup_timer = self.create_timer(0.1, self._await_graph, clock=self.steady)
+        else:
+            self._start(self.obs, grace=False)
+
+    def _missing_endpoints(self):
+        """Chain endpoints that do not exist yet: the gland's contact subscriptions, the CPGs'
+        command publishers and the gland's concentration publisher."""
+        missing = [f'subscriber of {t}' for t in (ifc.leg_topic(leg, 'foot_contact') for leg in LEGS)
+                   if self.count_subscribers(t) == 0]
+        missing += [f'publisher of {t}' for t in (ifc.leg_topic(leg, 'joint_command') for leg in LEGS)
+                    if self.count_publishers(t) == 0]
+        if self.count_publishers(ifc.CONCENTRATION) == 0:
+            missing.append(f'publisher of {ifc.CONCENTRATION}')
+        return missing
+
+    def _await_graph(self):
+        """Lock-step start: publish step 0 once the whole chain is there (and has settled), so
+        that the run, and any recorder started with it, begins with every node in place."""
+        now = time.monotonic()
+        missing = self._missing_endpoints()
+        if missing:
+            self.ready_since = None
+            if now - self.last_warning >= 5.0:
+                self.last_warning = now
+                self.get_logger().info(f'waiting for the graph: no {", ".join(missing[:3])}'
+                                       f'{f" (+{len(missing) - 3} more)" if len(missing) > 3 else ""}')
+            return
+        if self.ready_since is None:
+            self.ready_since = now
+        elif now - self.ready_since >= STARTUP_SETTLE_S:
+            self.destroy_timer(self.startup_timer)
+            self._start(self.obs, grace=False)
 
     def _create_interfaces(self):
         self.clock_pub = self.create_publisher(ClockMsg, ifc.CLOCK, 10)
