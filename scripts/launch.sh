@@ -89,14 +89,17 @@ start() {  # start NAME EXE ARGS...: a background process logging to logs/NAME.l
   "${cmd[@]}" "${@:2}" >"$out/logs/$name.log" 2>&1 &
   pids+=($!) names+=("$name")
 }
+alive() {  # alive PID: running (a child that died stays a zombie until reaped: kill -0 still succeeds)
+  case "$(ps -o stat= -p "$1" 2>/dev/null)" in ''|Z*) return 1 ;; *) return 0 ;; esac
+}
 stopping=0
 stop_all() {  # SIGTERM everything, SIGKILL what is left after 4 s
   stopping=1
   trap - INT TERM
   for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
   for _ in $(seq 40); do
-    alive=0; for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
-    [ "$alive" = 0 ] && break; sleep 0.1 || true
+    running=0; for pid in "${pids[@]}"; do alive "$pid" && running=1; done
+    [ "$running" = 0 ] && break; sleep 0.1 || true
   done
   for pid in "${pids[@]}"; do kill -KILL "$pid" 2>/dev/null || true; done
   wait 2>/dev/null || true
@@ -120,9 +123,9 @@ start damage_injector damage_injector "${ros[@]}"
 # the graph keeps running (lock-step holds until a replacement for a CPG node is started), unless
 # the simulator died or a node refused its parameters (exit code 2).
 status=0 reported=()
-while [ "$stopping" = 0 ] && kill -0 "$recorder" 2>/dev/null; do
+while [ "$stopping" = 0 ] && alive "$recorder"; do
   for i in "${!pids[@]}"; do
-    if [ -z "${reported[$i]:-}" ] && ! kill -0 "${pids[$i]}" 2>/dev/null; then
+    if [ -z "${reported[$i]:-}" ] && ! alive "${pids[$i]}"; then
       reported[$i]=1
       wait "${pids[$i]}" 2>/dev/null && rc=0 || rc=$?
       [ "$stopping" = 1 ] && break

@@ -1,7 +1,7 @@
 """Start real node processes and look at them through rclpy, each graph on its own DDS domain.
 
-``scripts/test.sh`` exports ROS_DOMAIN_ID; graph k of a test run uses ROS_DOMAIN_ID + k, so graphs
-of one run never see each other and concurrent runs (other PIDs) use other domains.
+``scripts/test.sh`` exports ROS_DOMAIN_ID; a run's graphs use the nine domains above it, so
+concurrent runs (other PIDs, other blocks of ten) never see each other.
 """
 import itertools
 import os
@@ -15,11 +15,13 @@ from rclpy.executors import SingleThreadedExecutor
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = ROOT / '.venv' / 'bin'
-_domains = itertools.count(1)
+_domains = itertools.count()
 
 
 def new_domain():
-    return int(os.environ.get('ROS_DOMAIN_ID', '10')) + next(_domains)
+    """The next domain of this run's block (ROS_DOMAIN_ID + 1 .. + 9, cycling: graphs run one after
+    another and are stopped before the next starts)."""
+    return int(os.environ.get('ROS_DOMAIN_ID', '10')) + 1 + next(_domains) % 9
 
 
 def ros_env(domain):

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Bool
 
 from graph_harness import Graph, Probe
+from hexapod_hormone.nodes.interface import LATCHED
 from hexapod_hormone.core.config import load_config
 from hexapod_hormone.core.record import COLUMNS
 from hexapod_hormone.experiments.closed_loop import ClosedLoop
@@ -29,8 +31,11 @@ def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tm
     graph = Graph(tmp_path / 'run', '--duration', '0', '--damage', '2:R2')
     probe = Probe(graph.domain)
     clock = probe.collect(Clock, '/clock', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    r2 = probe.collect(Bool, '/hexapod/R2/enabled', LATCHED)
     try:
-        assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 3, timeout=60), graph.log('hexapod_sim')
+        assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 3 and r2 and not r2[-1].data,
+                                timeout=60), graph.log('hexapod_sim')
+        time.sleep(0.5)  # let a few steps with R2 disabled be recorded
     finally:
         probe.close()
     children = graph.children()
@@ -48,7 +53,9 @@ def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tm
     t = record['t']
     assert t[0] == 0.0 and t[-1] >= 3.0
     assert np.allclose(np.diff(t), 0.1)  # every step up to the last one, none missing
-    assert record['enabled_R2'][t >= 2.5].max() == 0.0 and record['enabled_R2'][0] == 1.0
+    disabled = t[record['enabled_R2'] == 0.0]  # the injector acts on /clock, a few steps after 2 s;
+    # the recorder places the change by the odometry it has received (at most a step early)
+    assert record['enabled_R2'][0] == 1.0 and disabled.size and disabled[0] >= 1.9 and disabled[-1] == t[-1]
     assert (tmp_path / 'run' / 'summary.png').stat().st_size > 10_000
 
 

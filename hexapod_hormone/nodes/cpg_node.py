@@ -36,9 +36,9 @@ class CpgNode(Node):
                                               *MI_KEYS), writable=MI_KEYS, on_change=self._on_config)
         self.controller = LegController(leg, self.params.config)
         self.step = None
-        self.command_pub = self.create_publisher(JointState, ifc.leg_topic(leg, 'joint_command'), ifc.LATCHED)
-        self.mi_pub = self.create_publisher(Float64, ifc.leg_topic(leg, 'frequency_input'), ifc.LATCHED)
-        self.receptor_pub = self.create_publisher(Bool, ifc.leg_topic(leg, 'receptor'), ifc.LATCHED)
+        self.command_pub = self.create_publisher(JointState, ifc.leg_topic(leg, 'joint_command'), ifc.HISTORY)
+        self.mi_pub = self.create_publisher(Float64, ifc.leg_topic(leg, 'frequency_input'), ifc.HISTORY)
+        self.receptor_pub = self.create_publisher(Bool, ifc.leg_topic(leg, 'receptor'), ifc.HISTORY)
         self.create_subscription(Float64, ifc.CONCENTRATION, self._on_concentration, ifc.LATCHED)
         self.jump = self.get_clock().create_jump_callback(BACKWARD_JUMP, post_callback=self._on_time_jump)
         self.get_logger().info(f'{leg}: {self.params.config.mechanism}, receptor schedule '

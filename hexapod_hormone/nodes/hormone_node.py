@@ -34,7 +34,7 @@ class HormoneNode(Node):
         self.contacts, self.ctr, self.receptors = np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool)
         self.enabled = np.ones(n, dtype=bool)
         self._clear()
-        self.pubs = {name: self.create_publisher(Float64, topic, ifc.LATCHED) for name, topic in
+        self.pubs = {name: self.create_publisher(Float64, topic, ifc.HISTORY) for name, topic in
                      (('concentration', ifc.CONCENTRATION), ('stimulus', ifc.STIMULUS), ('binding', ifc.BINDING))}
         for i, leg in enumerate(LEGS):
             self.create_subscription(Float64, ifc.leg_topic(leg, 'foot_contact'),

@@ -32,10 +32,14 @@ def disable_service(leg):
 
 
 # The lock-step chain (contacts -> gland -> concentration -> CPGs -> commands -> sim) carries one
-# sample per topic per control step and each is consumed before the next is produced, so depth 1
-# is lossless; transient local lets a late or restarted node pick up the current step.
+# sample per topic per control step. Its readers keep depth 1 (each sample is consumed before the
+# next is produced) and are transient local, so a late or restarted node picks up the current step.
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# Streams for observers (recorders, plots): deep enough that a slow reader loses nothing.
-STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE)
+# Writers of per-step topics keep a deeper history, so that a slow or late observer (the recorder)
+# still receives every step; chain readers take only the newest.
+HISTORY = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Observers that must see every sample: deep queues, history from before they joined.
+OBSERVER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -1,17 +1,22 @@
 """``recorder``: writes a graph run's record (the experiment runner's CSV columns) and shows one
 live status line. Used by ``scripts/launch.sh``; any observer can run it alongside a graph.
 
-A row is written per control step when that step's odometry arrives: it holds the state at the
-previous odometry stamp with the latest hormone, MI, contact, receptor and enabled values. The
-file is flushed every row, so an interrupted run keeps every step recorded so far.
+Every per-step topic (odometry, foot contacts, H_C / H_G / H_R, each leg's MI and receptor) carries
+one sample per control step, so the recorder queues each topic and writes row k from the k-th
+sample of every queue: exact in lock-step however far the recorder lags. If the queues drift apart
+(real-time mode, a node that died), rows are written from the latest values instead. An
+``enabled`` change applies from the row of the newest odometry received before it: the simulator
+applied it during that step or later, so a change is placed at most a step or so early when the
+recorder's intake lags the simulator (the topics carry no step stamp). The file is flushed every row, so an interrupted run keeps
+every step recorded so far.
 """
 import argparse
 import csv
 import math
 import sys
 import time
+from collections import deque
 
-import numpy as np
 import rclpy
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -22,6 +27,10 @@ from ..core.legs import LEGS
 from ..core.record import COLUMNS, make_row
 from . import interface as ifc
 from .entry import run
+
+HORMONE = (('concentration', ifc.CONCENTRATION), ('stimulus', ifc.STIMULUS), ('binding', ifc.BINDING))
+PER_LEG = (('frequency_input', Float64), ('foot_contact', Float64), ('receptor', Bool))
+MAX_LAG = 50   # rows of odometry ahead of another topic before falling back to latest values
 
 
 class Recorder(Node):
@@ -34,41 +43,66 @@ class Recorder(Node):
         self.writer = csv.writer(self.file)
         self.writer.writerow(COLUMNS)
         self.file.flush()
-        n = len(LEGS)
-        self.hormone = {'concentration': 0.0, 'stimulus': 0.0, 'binding': 0.0}
-        self.mi, self.contacts = np.zeros(n), np.zeros(n)
-        self.receptors, self.enabled = np.zeros(n, dtype=bool), np.ones(n, dtype=bool)
-        self.state = None
+        self.keys = ['odom', *(name for name, _ in HORMONE),
+                     *(f'{name}_{leg}' for leg in LEGS for name, _ in PER_LEG)]
+        self.queues = {key: deque() for key in self.keys}
+        self.latest = {key: 0.0 for key in self.keys}
+        self.enabled = [True] * len(LEGS)
+        self.changes = deque()          # (first row, leg index, enabled)
+        self.received = self.written = 0
         self.started = time.monotonic()
         self.last_status = 0.0
         self.done = False
-        self.create_subscription(Odometry, ifc.ODOM, self._on_odom, ifc.STREAM)
-        for name, topic in (('concentration', ifc.CONCENTRATION), ('stimulus', ifc.STIMULUS),
-                            ('binding', ifc.BINDING)):
-            self.create_subscription(Float64, topic, lambda m, name=name: self.hormone.__setitem__(name, m.data),
-                                     ifc.LATCHED)
+        self.create_subscription(Odometry, ifc.ODOM, lambda m: self._on_sample('odom', self._state(m)),
+                                 ifc.OBSERVER)
+        for name, topic in HORMONE:
+            self._subscribe(Float64, topic, name)
         for i, leg in enumerate(LEGS):
-            for name, kind, array in (('frequency_input', Float64, self.mi), ('foot_contact', Float64, self.contacts),
-                                      ('receptor', Bool, self.receptors), ('enabled', Bool, self.enabled)):
-                self.create_subscription(kind, ifc.leg_topic(leg, name),
-                                         lambda m, a=array, i=i: a.__setitem__(i, m.data), ifc.LATCHED)
+            for name, kind in PER_LEG:
+                self._subscribe(kind, ifc.leg_topic(leg, name), f'{name}_{leg}')
+            self.create_subscription(Bool, ifc.leg_topic(leg, 'enabled'),
+                                     lambda m, i=i: self.changes.append((max(self.received - 1, 0), i, m.data)),
+                                     ifc.LATCHED)
 
-    def _on_odom(self, msg):
-        if self.state is not None:
-            self._write(*self.state)
+    def _subscribe(self, kind, topic, key):
+        self.create_subscription(kind, topic, lambda m: self._on_sample(key, float(m.data)), ifc.OBSERVER)
+
+    @staticmethod
+    def _state(msg):
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.state = (t, (p.x, p.y, p.z), quaternion_to_rpy((q.x, q.y, q.z, q.w)))
+        return t, (p.x, p.y, p.z), quaternion_to_rpy((q.x, q.y, q.z, q.w))
+
+    def _on_sample(self, key, value):
+        self.queues[key].append(value)
+        self.received += key == 'odom'
+        self._drain()
+
+    def _drain(self, flush=False):
+        """Write every row whose samples have all arrived (or, when lagging or flushing, the rows
+        that have their odometry, with the latest values of the other topics)."""
+        odom = self.queues['odom']
+        while odom and not self.done and (all(self.queues.values()) or flush or len(odom) > MAX_LAG):
+            for key, queue in self.queues.items():
+                if queue:
+                    self.latest[key] = queue.popleft()
+            self._write()
+
+    def _write(self):
+        while self.changes and self.changes[0][0] <= self.written:
+            _, i, enabled = self.changes.popleft()
+            self.enabled[i] = enabled
+        self.written += 1
+        (t, position, rpy), v = self.latest['odom'], self.latest
+        per_leg = {name: [v[f'{name}_{leg}'] for leg in LEGS] for name, _ in PER_LEG}
+        self.writer.writerow(make_row(t, position, rpy, v['concentration'], v['stimulus'], v['binding'],
+                                      per_leg['frequency_input'], per_leg['foot_contact'], per_leg['receptor'],
+                                      self.enabled))
+        self.file.flush()
         if self.duration is not None and t >= self.duration - 1e-9:
             self.done = True
-
-    def _write(self, t, position, rpy):
-        h = self.hormone
-        self.writer.writerow(make_row(t, position, rpy, h['concentration'], h['stimulus'], h['binding'],
-                                      self.mi, self.contacts, self.receptors, self.enabled))
-        self.file.flush()
         now = time.monotonic()
-        if now - self.last_status >= 0.5:
+        if now - self.last_status >= 0.5 or self.done:
             self.last_status = now
             self._status(t, position, rpy)
 
@@ -76,13 +110,13 @@ class Recorder(Node):
         rtf = t / max(time.monotonic() - self.started, 1e-9)
         disabled = ','.join(leg for leg, on in zip(LEGS, self.enabled) if not on) or 'none'
         sys.stderr.write(f'\rt {t:7.1f} s  RTF {rtf:5.1f}  x {position[0]:+6.2f} m  heading '
-                         f'{math.degrees(rpy[2]):+7.1f} deg  H_C {self.hormone["concentration"]:.3f}  '
+                         f'{math.degrees(rpy[2]):+7.1f} deg  H_C {self.latest["concentration"]:.3f}  '
                          f'disabled {disabled:<12}')
         sys.stderr.flush()
 
     def destroy_node(self):
-        if self.state is not None:
-            self._write(*self.state)
+        if not self.done:
+            self._drain(flush=True)
         self.file.close()
         sys.stderr.write('\n')
         return super().destroy_node()
@@ -96,8 +130,8 @@ def main(args=None):
     options = parser.parse_args(argv)
     if options.duration is not None and not options.duration > 0:
         parser.error('--duration must be > 0')
-
     return run(lambda: Recorder(options.out, options.duration), args, done=lambda node: node.done)
+
 
 if __name__ == '__main__':
     raise SystemExit(main())

@@ -115,9 +115,9 @@ class SimNode(Node):
 
     def _create_interfaces(self):
         self.clock_pub = self.create_publisher(ClockMsg, ifc.CLOCK, 10)
-        self.joint_pub = self.create_publisher(JointState, ifc.JOINT_STATES, ifc.STREAM)
-        self.odom_pub = self.create_publisher(Odometry, ifc.ODOM, ifc.STREAM)
-        self.contact_pubs = [self.create_publisher(Float64, ifc.leg_topic(leg, 'foot_contact'), ifc.LATCHED)
+        self.joint_pub = self.create_publisher(JointState, ifc.JOINT_STATES, ifc.HISTORY)
+        self.odom_pub = self.create_publisher(Odometry, ifc.ODOM, ifc.HISTORY)
+        self.contact_pubs = [self.create_publisher(Float64, ifc.leg_topic(leg, 'foot_contact'), ifc.HISTORY)
                              for leg in LEGS]
         for i, leg in enumerate(LEGS):
             self.create_subscription(JointState, ifc.leg_topic(leg, 'joint_command'),
