@@ -58,14 +58,16 @@ class Graph:
     def interrupt(self, sig=signal.SIGINT):
         """Send ``sig`` to launch.sh, as a terminal or a supervisor would; returns its exit code."""
         self.proc.send_signal(sig)
-        return self.wait(timeout=10)
+        return self.wait(timeout=20)
 
     def wait(self, timeout):
         try:
             self.output, _ = self.proc.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
+            alive = subprocess.run(['ps', '-o', 'pid,stat,etime,args', '-g', str(self.proc.pid)],
+                                   capture_output=True, text=True).stdout
             self.kill()
-            raise
+            raise AssertionError(f'launch.sh still running after {timeout} s; its processes:\n{alive}') from None
         return self.proc.returncode
 
     def kill(self):

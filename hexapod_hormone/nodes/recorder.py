@@ -3,8 +3,9 @@ live status line. Used by ``scripts/launch.sh``; any observer can run it alongsi
 
 Every per-step topic (odometry, foot contacts, H_C / H_G / H_R, each leg's MI and receptor) carries
 one sample per control step, so the recorder queues each topic and writes row k from the k-th
-sample of every queue: exact in lock-step however far the recorder lags. If the queues drift apart
-(real-time mode, a node that died), rows are written from the latest values instead. An
+sample of every queue: exact in lock-step however far the recorder lags or however late it matched
+a publisher (the writers keep 1000 samples of history). In real-time mode, where a topic can skip
+a step, rows are written from the latest values once the odometry is MAX_LAG rows ahead. An
 ``enabled`` change applies from the row of the newest odometry received before it: the simulator
 applied it during that step or later, so a change is placed at most a step or so early when the
 recorder's intake lags the simulator (the topics carry no step stamp). The file is flushed every row, so an interrupted run keeps
@@ -27,6 +28,7 @@ from ..core.legs import LEGS
 from ..core.record import COLUMNS, make_row
 from . import interface as ifc
 from .entry import run
+from .params import ConfigParameters
 
 HORMONE = (('concentration', ifc.CONCENTRATION), ('stimulus', ifc.STIMULUS), ('binding', ifc.BINDING))
 PER_LEG = (('frequency_input', Float64), ('foot_contact', Float64), ('receptor', Bool))
@@ -38,6 +40,8 @@ class Recorder(Node):
 
     def __init__(self, path, duration):
         super().__init__('hexapod_recorder')
+        self.params = ConfigParameters(self, ('timing',))
+        self.lockstep = self.params.config.timing == 'lockstep'
         self.duration = duration
         self.file = open(path, 'w', newline='')
         self.writer = csv.writer(self.file)
@@ -82,7 +86,8 @@ class Recorder(Node):
         """Write every row whose samples have all arrived (or, when lagging or flushing, the rows
         that have their odometry, with the latest values of the other topics)."""
         odom = self.queues['odom']
-        while odom and not self.done and (all(self.queues.values()) or flush or len(odom) > MAX_LAG):
+        while odom and not self.done and (all(self.queues.values()) or flush
+                                          or (not self.lockstep and len(odom) > MAX_LAG)):
             for key, queue in self.queues.items():
                 if queue:
                     self.latest[key] = queue.popleft()
