@@ -37,8 +37,11 @@ class Graph:
         self.domain = domain or new_domain()
         self.out = Path(out)
         cmd = [str(ROOT / 'scripts' / 'launch.sh'), '--out', str(self.out), '--domain-id', str(self.domain), *args]
+        # SIGINT back to its default, as under a terminal: a shell started with SIGINT ignored (a
+        # background CI job) could not trap it, and launch.sh's Ctrl-C handling is under test
         self.proc = subprocess.Popen(cmd, env=ros_env(self.domain), stdout=subprocess.PIPE,
-                                     stderr=subprocess.STDOUT, text=True, start_new_session=True)
+                                     stderr=subprocess.STDOUT, text=True, start_new_session=True,
+                                     preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
     def log(self, name):
         path = self.out / 'logs' / f'{name}.log'

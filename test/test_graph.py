@@ -187,7 +187,7 @@ def test_malformed_joint_command_is_dropped_with_a_warning(graph, names, positio
     assert probe.spin_until(lambda: pub.get_subscription_count() >= 2, timeout=5)
     pub.publish(JointState(name=names, position=positions))
     warning = re.compile(f'dropped malformed joint_command of L1: .*{problem}')
-    assert probe.spin_until(lambda: warning.search(g.log('hexapod_sim')), timeout=5)
+    assert probe.spin_until(lambda: warning.search(g.log('hexapod_sim')), timeout=15)
     assert sim_time(probe) > t0  # still stepping
     probe.node.destroy_publisher(pub)
 

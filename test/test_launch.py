@@ -1,6 +1,7 @@
 """scripts/launch.sh end to end: clean stop on Ctrl-C / SIGTERM, and the lock-step graph run
 equals the in-process closed loop."""
 import os
+import re
 import signal
 import time
 
@@ -83,16 +84,11 @@ def test_lockstep_graph_run_equals_the_in_process_run(tmp_path):
 
 def test_realtime_mode_follows_the_wall_clock(tmp_path):
     graph = Graph(tmp_path / 'run', '--duration', '4', '--timing', 'realtime', '--damage', 'none')
-    probe = Probe(graph.domain)
-    clock = probe.collect(Clock, '/clock', QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
-    try:
-        assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 1, timeout=60), graph.log('hexapod_sim')
-        wall0, sim0 = time.monotonic(), clock[-1].clock.sec + clock[-1].clock.nanosec * 1e-9
-        assert probe.spin_until(lambda: clock[-1].clock.sec >= 3, timeout=10)
-        sim1 = clock[-1].clock.sec + clock[-1].clock.nanosec * 1e-9
-        rate = (sim1 - sim0) / (time.monotonic() - wall0)
-    finally:
-        probe.close()
-    assert 0.7 <= rate <= 1.1  # sim seconds per wall second; lock-step would run many times faster
-    assert graph.wait(timeout=30) == 0, graph.output
-    assert 'tick lateness over' in graph.log('hexapod_sim')
+    assert graph.wait(timeout=60) == 0, graph.output
+    # the sim's own account: lateness of each tick against the schedule start + k * 0.1 s
+    late = re.search(r'tick lateness over (\d+) ticks: p50 ([-\d.]+) ms, p99 ([-\d.]+) ms',
+                     graph.log('hexapod_sim'))
+    assert late, graph.log('hexapod_sim')
+    ticks, p50 = int(late[1]), float(late[2])
+    assert ticks >= 35 and abs(p50) < 20.0  # 10 Hz on the wall clock; lock-step would not tick at all
+    assert len(load_record(tmp_path / 'run' / 'record.csv')['t']) == 41

@@ -11,6 +11,7 @@ from sensor_msgs.msg import JointState
 from graph_harness import new_domain
 from hexapod_hormone.core.config import Config
 from hexapod_hormone.core.legs import joint_names
+from hexapod_hormone.nodes.entry import parameter_argument
 from hexapod_hormone.nodes.params import ConfigParameters, StartupError, select_keys
 from hexapod_hormone.nodes.sim_node import body_twist, parse_command, stamp
 
@@ -106,3 +107,13 @@ def test_runtime_set_is_validated_through_the_config_and_applied_only_when_valid
     assert params.config.hormone.gamma == 0.001 and changes == [{'hormone.gamma'}]
     assert params.config == Config().replace({'hormone.gamma': 0.001})
     node.destroy_node()
+
+
+@pytest.mark.parametrize('argv,value', [
+    (['cpg_node', '--ros-args', '-p', 'leg:=R2'], 'R2'),
+    (['cpg_node', '--ros-args', '--params-file', 'x.yaml', '--param', 'leg:=L1', '-r', '__node:=a'], 'L1'),
+    (['cpg_node', '--ros-args', '-p', 'legs:=R2'], ''),
+    (['cpg_node'], ''),
+])
+def test_parameter_argument_reads_a_command_line_override(argv, value):
+    assert parameter_argument('leg', argv) == value

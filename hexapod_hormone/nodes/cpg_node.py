@@ -14,7 +14,7 @@ from std_msgs.msg import Bool, Float64
 from ..core.controller import LegController
 from ..core.legs import LEGS, joint_names
 from . import interface as ifc
-from .entry import read_string_parameter, run
+from .entry import parameter_argument, run
 from .params import ConfigParameters, StartupError
 
 LEG_DESCRIPTION = f'which leg this node drives (required): one of {", ".join(LEGS)}'
@@ -63,12 +63,8 @@ class CpgNode(Node):
         self.command_pub.publish(command)
 
 
-def make_node():
-    return CpgNode(read_string_parameter('leg', LEG_DESCRIPTION))
-
-
 def main(args=None):
-    return run(make_node, args)
+    return run(lambda: CpgNode(parameter_argument('leg', args)), args)
 
 
 if __name__ == '__main__':

@@ -53,12 +53,15 @@ def run(make_node, args=None, done=None):
     return 0
 
 
-def read_string_parameter(name, description):
-    """Read a ``-p name:=value`` override before the real node exists (e.g. ``leg``, which names it)."""
-    from rclpy.node import Node
-    from rcl_interfaces.msg import ParameterDescriptor
-    probe = Node('_hexapod_param_probe', start_parameter_services=False)
-    try:
-        return probe.declare_parameter(name, '', ParameterDescriptor(description=description)).value
-    finally:
-        probe.destroy_node()
+def parameter_argument(name, argv=None):
+    """The value of ``-p name:=value`` (or ``--param``) among the command-line ROS arguments, or ''.
+
+    For a parameter needed before the node exists (``leg`` names the CPG node). A short-lived probe
+    node would do, but creating and destroying one at start-up sometimes hangs inside rclpy.
+    """
+    args = sys.argv if argv is None else argv
+    value = ''
+    for flag, item in zip(args, args[1:]):
+        if flag in ('-p', '--param') and item.startswith(f'{name}:='):
+            value = item[len(name) + 2:]
+    return value
