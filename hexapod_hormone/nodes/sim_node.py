@@ -129,7 +129,6 @@ class SimNode(Node):
         self.watchdog = self.create_timer(0.5, self._on_watchdog, clock=self.steady)
         if not self.lockstep:
             self.tick = self.create_timer(self.dt, self._on_tick, clock=self.steady)
-            self.next_tick = time.monotonic() + self.dt
         self.grace_timer = None
 
     # --- stepping -------------------------------------------------------------------------------
@@ -174,11 +173,8 @@ class SimNode(Node):
             self._step()
 
     def _on_tick(self):
-        now = time.monotonic()
-        self.lateness.append(now - self.next_tick)
-        self.next_tick += self.dt
-        if now - self.next_tick > self.dt:  # fell behind by more than a tick: do not try to catch up
-            self.next_tick = now + self.dt
+        # lateness of this call against the timer's own schedule (it skips missed periods)
+        self.lateness.append(self.dt - self.tick.time_until_next_call() * 1e-9)
         if not self.paused and self.accepting:
             self._step()
 
