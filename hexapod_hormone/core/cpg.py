@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from .legs import LegType, check_leg, joint_limits_deg, leg_type, side_sign
+from .legs import LEGS, LegType, check_leg, joint_limits_deg, leg_type, side_sign
 
 # Inputs of the PSN/VRN (MODEL.md §3): I2 = 1 walks forward, I3 = I4 = -1.
 I0, I2, I3, I4 = 0.0, 1.0, -1.0, -1.0
@@ -146,6 +146,11 @@ def stance_posture(leg):
     """The posture the robot starts in (rad): mid TC range, CTr at stance, FTi mid range."""
     kind = leg_type(check_leg(leg))
     return np.radians([sum(TC_RANGE_DEG[kind]) / 2, CTR_RANGE_DEG[0], sum(FTI_RANGE_DEG) / 2])
+
+
+def stance_targets():
+    """(6, 3) stance targets of all legs in LEGS order (rad)."""
+    return np.array([stance_posture(leg) for leg in LEGS])
 
 
 def lifted_posture():

@@ -5,8 +5,7 @@ holds (MI_i), the CPG steps once, and the node publishes the leg's ``joint_comma
 ``frequency_input`` and ``receptor``. The step index counts samples; a node started mid-run takes
 it from ``/clock``; a backward clock jump (simulator reset) restarts the leg.
 """
-from rclpy.clock import JumpThreshold
-from rclpy.duration import Duration
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
@@ -19,7 +18,6 @@ from .params import ConfigParameters, StartupError
 
 LEG_DESCRIPTION = f'which leg this node drives (required): one of {", ".join(LEGS)}'
 MI_KEYS = ('hormone.mi_gain', 'hormone.mi_offset', 'hormone.mi_min', 'hormone.mi_max')  # Eq. 4, used here
-BACKWARD_JUMP = JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1), on_clock_change=True)
 
 
 class CpgNode(Node):
@@ -29,7 +27,6 @@ class CpgNode(Node):
         if leg not in LEGS:
             raise StartupError(f'parameter leg: {leg!r} is not one of {", ".join(LEGS)} (use -p leg:=L1)')
         super().__init__(ifc.cpg_node_name(leg))
-        from rcl_interfaces.msg import ParameterDescriptor
         self.declare_parameter('leg', leg, ParameterDescriptor(description=LEG_DESCRIPTION, read_only=True))
         self.leg = leg
         self.params = ConfigParameters(self, ('mechanism', 'control_period', 'cpg.', 'receptors.', 'tripod.',
@@ -40,7 +37,7 @@ class CpgNode(Node):
         self.mi_pub = self.create_publisher(Float64, ifc.leg_topic(leg, 'frequency_input'), ifc.HISTORY)
         self.receptor_pub = self.create_publisher(Bool, ifc.leg_topic(leg, 'receptor'), ifc.HISTORY)
         self.create_subscription(Float64, ifc.CONCENTRATION, self._on_concentration, ifc.LATCHED)
-        self.jump = self.get_clock().create_jump_callback(BACKWARD_JUMP, post_callback=self._on_time_jump)
+        self.jump = self.get_clock().create_jump_callback(ifc.BACKWARD_JUMP, post_callback=self._on_time_jump)
         self.get_logger().info(f'{leg}: {self.params.config.mechanism}, receptor schedule '
                                f'{self.params.config.receptor_schedule}')
 

@@ -10,9 +10,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
 from ..core.hormone import HormoneGland
-from ..core.legs import LEGS, joint_names
+from ..core.legs import LEGS
 from . import interface as ifc
-from .cpg_node import BACKWARD_JUMP
 from .entry import run
 from .params import ConfigParameters
 
@@ -45,7 +44,7 @@ class HormoneNode(Node):
                                      lambda msg, i=i: self._on_receptor(i, msg.data), ifc.LATCHED)
             self.create_subscription(Bool, ifc.leg_topic(leg, 'enabled'),
                                      lambda msg, i=i: self._on_enabled(i, msg.data), ifc.LATCHED)
-        self.jump = self.get_clock().create_jump_callback(BACKWARD_JUMP, post_callback=self._on_time_jump)
+        self.jump = self.get_clock().create_jump_callback(ifc.BACKWARD_JUMP, post_callback=self._on_time_jump)
 
     def _clear(self):
         """Forget which inputs are fresh; ``commanded`` is False until a first command arrives."""
@@ -67,11 +66,11 @@ class HormoneNode(Node):
         self._maybe_update()
 
     def _on_command(self, i, leg, msg):
-        names = list(joint_names(leg))
-        if list(msg.name) != names or len(msg.position) != 3 or not np.isfinite(msg.position[1]):
-            self.get_logger().warn(f'ignored malformed joint_command of {leg}')
+        try:
+            self.ctr[i] = ifc.parse_command(leg, msg)[1]
+        except ValueError as exc:
+            self.get_logger().warn(f'ignored malformed joint_command of {leg}: {exc}')
             return
-        self.ctr[i] = msg.position[1]
         self.fresh_command.add(i)
         self.commanded = True
         self._maybe_update()

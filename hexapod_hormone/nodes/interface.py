@@ -1,5 +1,10 @@
 """Topic, service and node names and QoS of the public interface (INTERFACE.md), in one place."""
+import numpy as np
+from rclpy.clock import JumpThreshold
+from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ..core.legs import joint_names
 
 SIM_NODE = 'hexapod_sim'
 GLAND_NODE = 'hormone_gland'
@@ -29,6 +34,23 @@ def leg_topic(leg, name):
 
 def disable_service(leg):
     return f'/hexapod/{leg}/disable'
+
+
+def parse_command(leg, msg):
+    """Targets (3,) rad from a ``joint_command``; raises ValueError describing a malformed one."""
+    expected = list(joint_names(leg))
+    if list(msg.name) != expected:
+        raise ValueError(f'joint names {list(msg.name)} != {expected}')
+    if len(msg.position) != 3:
+        raise ValueError(f'{len(msg.position)} positions, expected 3')
+    targets = np.array(msg.position, dtype=float)
+    if not np.all(np.isfinite(targets)):
+        raise ValueError(f'non-finite target {targets.tolist()}')
+    return targets
+
+
+# A backward jump of /clock means the simulator was reset: the gland and the CPGs restart.
+BACKWARD_JUMP = JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1), on_clock_change=True)
 
 
 # The lock-step chain (contacts -> gland -> concentration -> CPGs -> commands -> sim) carries one

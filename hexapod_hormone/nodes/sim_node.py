@@ -18,9 +18,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
 
-from ..core.cpg import stance_posture
+from ..core.cpg import stance_targets
 from ..core.geometry import rotation_matrix
-from ..core.legs import ALL_JOINTS, LEGS, joint_names
+from ..core.legs import ALL_JOINTS, LEGS
 from . import interface as ifc
 from .entry import run
 from .params import ConfigParameters
@@ -34,19 +34,6 @@ def stamp(step, control_period):
     """Sim time of control step ``step`` as builtin_interfaces/Time (exact integer nanoseconds)."""
     ns = step * round(control_period * 1e9)
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
-def parse_command(leg, msg):
-    """Targets (3,) rad from a ``joint_command``; raises ValueError describing a malformed one."""
-    expected = list(joint_names(leg))
-    if list(msg.name) != expected:
-        raise ValueError(f'joint names {list(msg.name)} != {expected}')
-    if len(msg.position) != 3:
-        raise ValueError(f'{len(msg.position)} positions, expected 3')
-    targets = np.array(msg.position, dtype=float)
-    if not np.all(np.isfinite(targets)):
-        raise ValueError(f'non-finite target {targets.tolist()}')
-    return targets
 
 
 def body_twist(obs):
@@ -68,7 +55,7 @@ class SimNode(Node):
         self.lockstep = config.timing == 'lockstep'
         self.dt = config.control_period
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.targets = np.array([stance_posture(leg) for leg in LEGS])
+        self.targets = stance_targets()
         self.arrived = set()
         self.enabled = {leg: True for leg in LEGS}
         self.paused = False
@@ -161,7 +148,7 @@ class SimNode(Node):
 
     def _on_command(self, i, leg, msg):
         try:
-            targets = parse_command(leg, msg)
+            targets = ifc.parse_command(leg, msg)
         except ValueError as exc:
             self.get_logger().warn(f'dropped malformed joint_command of {leg}: {exc}')
             return
@@ -195,11 +182,12 @@ class SimNode(Node):
 
     # --- publishing -----------------------------------------------------------------------------
     def _publish_clock(self, step):
-        self.clock_pub.publish(ClockMsg(clock=stamp(step, self.dt)))
+        now = stamp(step, self.dt)
+        self.clock_pub.publish(ClockMsg(clock=now))
+        return now
 
     def _publish(self, obs):
-        now = stamp(obs.step, self.dt)
-        self.clock_pub.publish(ClockMsg(clock=now))
+        now = self._publish_clock(obs.step)
         joints = JointState(name=list(ALL_JOINTS), position=obs.joint_positions.tolist(),
                             velocity=obs.joint_velocities.tolist(), effort=obs.joint_efforts.tolist())
         joints.header.stamp = now
@@ -233,7 +221,7 @@ class SimNode(Node):
     def _on_reset(self, request, response):
         obs = self.world.reset()
         self.world.set_disabled([leg for leg in LEGS if not self.enabled[leg]])
-        self.targets = np.array([stance_posture(leg) for leg in LEGS])
+        self.targets = stance_targets()
         if self.grace_timer is not None:
             self.destroy_timer(self.grace_timer)
         self._start(obs, grace=True)

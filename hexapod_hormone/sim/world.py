@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
-from ..core.cpg import lifted_posture, stance_posture
+from ..core.cpg import lifted_posture, stance_targets
 from ..core.geometry import quaternion_to_rpy
 from ..core.legs import ALL_JOINTS, LEGS, NUM_LEGS, check_leg
 from ..core.paths import share_file
@@ -142,7 +142,7 @@ class World:
                               for i in range(-1, p.getNumJoints(robot, physicsClientId=cid))))
         info = p.getDynamicsInfo(robot, -1, physicsClientId=cid)
         self._com_to_frame = p.invertTransform(info[3], info[4])   # base inertial -> link frame
-        self._stance = np.concatenate([stance_posture(leg) for leg in LEGS])
+        self._stance = stance_targets().ravel()
         self._leg_slice = {leg: slice(3 * k, 3 * k + 3) for k, leg in enumerate(LEGS)}
         self._lifted = {leg: lifted_posture() for leg in LEGS}
         self._closed = False
