@@ -192,6 +192,20 @@ def test_malformed_joint_command_is_dropped_with_a_warning(graph, names, positio
     probe.node.destroy_publisher(pub)
 
 
+def test_a_burst_of_malformed_commands_never_costs_the_chain_a_step(graph):
+    """A second writer on a chain topic must not push the CPG's own command out of a reader's
+    queue: with depth-1 readers one malformed sample at the wrong moment held the sim forever."""
+    _, probe = graph
+    pub = probe.node.create_publisher(JointState, '/hexapod/L1/joint_command', LATCHED)
+    assert probe.spin_until(lambda: pub.get_subscription_count() >= 2, timeout=5)
+    t0 = sim_time(probe)
+    for _ in range(100):
+        pub.publish(JointState(name=list(joint_names('L1')), position=[0.1, 0.8]))
+        time.sleep(0.005)
+    assert probe.spin_until(lambda: sim_time(probe) > t0 + 2.0, timeout=20)
+    probe.node.destroy_publisher(pub)
+
+
 def test_pause_holds_sim_time_and_resume_continues(graph):
     _, probe = graph
     assert probe.call(SetBool, '/hexapod_sim/pause', SetBool.Request(data=True)).success

@@ -39,7 +39,7 @@ class HormoneNode(Node):
             self.create_subscription(Float64, ifc.leg_topic(leg, 'foot_contact'),
                                      lambda msg, i=i: self._on_contact(i, msg.data), ifc.LATCHED)
             self.create_subscription(JointState, ifc.leg_topic(leg, 'joint_command'),
-                                     lambda msg, i=i, leg=leg: self._on_command(i, leg, msg), ifc.LATCHED)
+                                     lambda msg, i=i, leg=leg: self._on_command(i, leg, msg), ifc.COMMANDS)
             self.create_subscription(Bool, ifc.leg_topic(leg, 'receptor'),
                                      lambda msg, i=i: self._on_receptor(i, msg.data), ifc.LATCHED)
             self.create_subscription(Bool, ifc.leg_topic(leg, 'enabled'),

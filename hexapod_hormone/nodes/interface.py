@@ -58,6 +58,14 @@ BACKWARD_JUMP = JumpThreshold(min_forward=None, min_backward=Duration(nanosecond
 # next is produced) and are transient local, so a late or restarted node picks up the current step.
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# ``joint_command`` is the chain topic users publish into by hand (INTERFACE.md's fault case). A
+# second writer's sample must not replace the CPG's command before the reader took it (with
+# depth 1 one malformed sample at the wrong moment held the lock-step sim forever), so its
+# readers keep more. A late-joining reader gets that much history: the sim ignores commands until
+# it starts a run; a restarted gland keeps each leg's newest but may pair its first update with an
+# older one (it restarts from H_C = 0 anyway).
+COMMANDS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # Writers of per-step topics keep a deeper history, so that a slow or late observer (the recorder)
 # still receives every step; chain readers take only the newest.
 HISTORY = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
