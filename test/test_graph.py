@@ -27,6 +27,7 @@ from hexapod_hormone.sim.world import World
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 VOLATILE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 DEEP = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)  # every live sample, none replaced
+HISTORY = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 TOPICS = {
     '/clock': 'rosgraph_msgs/msg/Clock',
@@ -240,14 +241,19 @@ def test_killed_cpg_node_is_named_within_two_seconds_and_a_restarted_one_resumes
     g.pid_of('leg:=R3')
     subprocess.run(['kill', '-KILL', str(g.pid_of('leg:=R3'))], check=True)
     killed_at = time.monotonic()
-    assert probe.spin_until(lambda: 'joint_command of R3' in g.log('hexapod_sim'), timeout=2.5)
+    assert probe.spin_until(lambda: 'joint_command of R3' in g.log('hexapod_sim'), timeout=2.5), g.log('hexapod_sim')[-3000:]
     assert time.monotonic() - killed_at <= 2.5
     held = sim_time(probe, timeout=5)
+    commands = probe.collect(JointState, '/hexapod/R3/joint_command', HISTORY)  # all, even before matching
     replacement = subprocess.Popen([str(VENV_BIN / 'cpg_node'), '--ros-args', '--params-file',
                                     str(g.out / 'params.yaml'), '-p', 'leg:=R3'],
                                    env=ros_env(g.domain), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         assert probe.spin_until(lambda: sim_time(probe) > held + 1.0, timeout=30)
+        # it took up the run at the held step (its receptor slot depends on the step index)
+        assert probe.spin_until(lambda: commands, timeout=10)
+        first = commands[0].header.stamp
+        assert first.sec + first.nanosec * 1e-9 == pytest.approx(held, abs=1e-6)
     finally:
         replacement.send_signal(signal.SIGINT)
         assert replacement.wait(timeout=10) == 0

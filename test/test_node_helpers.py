@@ -13,8 +13,8 @@ from hexapod_hormone.core.config import Config
 from hexapod_hormone.core.legs import joint_names
 from hexapod_hormone.nodes.entry import parameter_argument
 from hexapod_hormone.nodes.params import ConfigParameters, StartupError, select_keys
-from hexapod_hormone.nodes.interface import parse_command
-from hexapod_hormone.nodes.sim_node import body_twist, stamp
+from hexapod_hormone.nodes.interface import parse_command, stamp
+from hexapod_hormone.nodes.sim_node import body_twist
 
 
 @pytest.mark.parametrize('step,period,sec,nanosec', [(0, 0.1, 0, 0), (3, 0.1, 0, 300_000_000),

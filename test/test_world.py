@@ -167,6 +167,16 @@ def test_same_seed_gives_identical_trajectories(overrides):
         assert np.array_equal(first, _trajectory(a))           # reset() reproduces the run too
 
 
+@pytest.mark.parametrize('overrides', [{}, NOISY], ids=['quiet', 'noisy'])
+def test_skipping_the_power_readout_changes_nothing_else(overrides):
+    config = Config().replace(overrides)
+    with World(config) as measured, World(config, measure_power=False) as unmeasured:
+        a, b = _trajectory(measured), _trajectory(unmeasured)
+        assert np.all(a[:, -1] > 0) and np.all(np.isnan(b[:, -1]))
+        assert np.array_equal(a[:, :-1], b[:, :-1])
+        assert math.isnan(unmeasured.reset().power)
+
+
 def test_different_seeds_with_noise_differ():
     with World(Config().replace({**NOISY, 'seed': 1})) as a, \
             World(Config().replace({**NOISY, 'seed': 2})) as b:

@@ -96,7 +96,7 @@ class HormoneNode(Node):
         self.fresh_contact.clear()
         self.fresh_command.clear()
         self.fresh_receptor.clear()
-        for name in ('stimulus', 'binding', 'concentration'):
+        for name in ('concentration', 'stimulus', 'binding'):  # the CPGs wait for the first
             self.pubs[name].publish(Float64(data=float(getattr(self.gland, name))))
 
 

@@ -1,5 +1,6 @@
 """Topic, service and node names and QoS of the public interface (INTERFACE.md), in one place."""
 import numpy as np
+from builtin_interfaces.msg import Time
 from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -34,6 +35,12 @@ def leg_topic(leg, name):
 
 def disable_service(leg):
     return f'/hexapod/{leg}/disable'
+
+
+def stamp(step, control_period):
+    """Sim time of control step ``step`` as builtin_interfaces/Time (exact integer nanoseconds)."""
+    ns = step * round(control_period * 1e9)
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def parse_command(leg, msg):

@@ -1,7 +1,7 @@
 """``sim_node``: the PyBullet world as node ``hexapod_sim`` (INTERFACE.md).
 
-Lock-step (default): publish step k (``/clock``, joint states, odometry, foot contacts), wait until
-each leg's ``joint_command`` has arrived, apply them for one control period, publish step k+1.
+Lock-step (default): publish step k (foot contacts, ``/clock``, joint states, odometry), wait
+until each leg's ``joint_command`` has arrived, apply them for one control period, publish step k+1.
 While a command is missing the node holds, says which legs it waits for, and republishes
 ``/clock`` so a restarted node can find the current time. Real-time: a steady timer steps every
 control period with the latest commands.
@@ -9,7 +9,6 @@ control period with the latest commands.
 import time
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -30,12 +29,6 @@ RESET_GRACE_S = 0.3       # after a reset, let every node see the clock jump bef
 STARTUP_SETTLE_S = 0.5    # lock-step: once every chain endpoint exists, let observers match too
 
 
-def stamp(step, control_period):
-    """Sim time of control step ``step`` as builtin_interfaces/Time (exact integer nanoseconds)."""
-    ns = step * round(control_period * 1e9)
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
 def body_twist(obs):
     """World-frame velocities rotated into the trunk frame (nav_msgs/Odometry convention)."""
     rot = rotation_matrix(obs.orientation)
@@ -51,7 +44,7 @@ class SimNode(Node):
                                               'sim.', 'damage.mode'))
         config = self.params.config
         from ..sim.world import World
-        self.world = World(config)
+        self.world = World(config, measure_power=False)  # no topic carries the joint power
         self.lockstep = config.timing == 'lockstep'
         self.dt = config.control_period
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -113,7 +106,7 @@ class SimNode(Node):
                                      lambda msg, leg=leg: self._on_enabled(leg, msg.data), ifc.LATCHED)
         self.create_service(Trigger, ifc.RESET, self._on_reset)
         self.create_service(SetBool, ifc.PAUSE, self._on_pause)
-        self.watchdog = self.create_timer(0.5, self._on_watchdog, clock=self.steady)
+        self.watchdog = self.create_timer(0.25, self._on_watchdog, clock=self.steady)
         if not self.lockstep:
             self.tick = self.create_timer(self.dt, self._on_tick, clock=self.steady)
         self.grace_timer = None
@@ -182,19 +175,21 @@ class SimNode(Node):
 
     # --- publishing -----------------------------------------------------------------------------
     def _publish_clock(self, step):
-        now = stamp(step, self.dt)
+        now = ifc.stamp(step, self.dt)
         self.clock_pub.publish(ClockMsg(clock=now))
         return now
 
     def _publish(self, obs):
+        """Step ``obs.step``: foot contacts first (they start the chain gland -> CPGs -> commands
+        of the next step), then /clock, joint states and odometry."""
+        for pub, value in zip(self.contact_pubs, obs.contacts):
+            pub.publish(Float64(data=float(value)))
         now = self._publish_clock(obs.step)
         joints = JointState(name=list(ALL_JOINTS), position=obs.joint_positions.tolist(),
                             velocity=obs.joint_velocities.tolist(), effort=obs.joint_efforts.tolist())
         joints.header.stamp = now
         self.joint_pub.publish(joints)
         self.odom_pub.publish(self._odometry(obs, now))
-        for pub, value in zip(self.contact_pubs, obs.contacts):
-            pub.publish(Float64(data=float(value)))
 
     def _odometry(self, obs, now):
         odom = Odometry()

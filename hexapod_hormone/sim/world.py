@@ -42,6 +42,7 @@ class Observation:
     linear_velocity: np.ndarray     # (3,) of the trunk centre, m/s
     angular_velocity: np.ndarray    # (3,) rad/s
     power: float                    # sum_j |tau_j * omega_j| averaged over the physics steps, W
+                                    # (NaN from a World made with measure_power=False)
 
 
 def _frozen(array):
@@ -72,10 +73,15 @@ def default_urdf(config):
 
 
 class World:
-    """The hexapod in PyBullet; see the module docstring."""
+    """The hexapod in PyBullet; see the module docstring.
 
-    def __init__(self, config, urdf_path=None):
+    ``measure_power=False`` skips the joint-power readout after every physics step (about 5 % of
+    the step's time) for users that never read ``Observation.power``, such as the sim node.
+    """
+
+    def __init__(self, config, urdf_path=None, measure_power=True):
         self.config = config
+        self._measure_power = measure_power
         sim = config.sim
         self._dt = config.physics_dt
         self._substeps = sim.substeps
@@ -180,7 +186,7 @@ class World:
         self._limp = []                       # indices (ALL_JOINTS order) of limp joints
         self._rearm = True
         self._contacts = np.zeros(NUM_LEGS)
-        self._power = 0.0
+        self._power = 0.0 if self._measure_power else math.nan
         self._step = 0
         stance = self._stance.reshape(NUM_LEGS, 3)
         for _ in range(int(round(cfg.sim.settle_time / cfg.control_period))):
@@ -367,13 +373,15 @@ class World:
         slot = self._foot_slot
         plane = self.plane
         step, get_contacts, get_states = p.stepSimulation, p.getContactPoints, p.getJointStates
-        states = None
+        measure_power = self._measure_power
         for _ in range(self._substeps):
             step(physicsClientId=cid)
             for c in get_contacts(robot, plane, physicsClientId=cid):
                 k = slot.get(c[3])
                 if k is not None:
                     contacts[k] += c[9]
+            if not measure_power:
+                continue
             states = get_states(robot, index, physicsClientId=cid)
             if limp:        # a motor with zero force keeps reporting its last torque: skip it
                 for k in driven:
@@ -381,11 +389,11 @@ class World:
             else:
                 for _, velocity, _, torque in states:
                     power += abs(velocity * torque)
-        self._states = states
+        self._states = states if measure_power else get_states(robot, index, physicsClientId=cid)
         contacts = np.array(contacts) / self._substeps
         if noise and cfg.sim.contact_noise_n > 0:
             touching = contacts > 0
             contacts = np.where(touching, contacts + self._rng.normal(0.0, cfg.sim.contact_noise_n, NUM_LEGS), 0.0)
             np.maximum(contacts, 0.0, out=contacts)
         self._contacts = contacts
-        self._power = power / self._substeps
+        self._power = power / self._substeps if measure_power else math.nan
