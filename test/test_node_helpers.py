@@ -4,7 +4,6 @@ import math
 import numpy as np
 import pytest
 import rclpy
-from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 

@@ -130,6 +130,7 @@ class World:
         self.upper = np.array([joints[name][2] for name in ALL_JOINTS])
         self.max_force = np.array([joints[name][3] for name in ALL_JOINTS])
         self.max_velocity = np.array([joints[name][4] for name in ALL_JOINTS])
+        self._max_force_list = self.max_force.tolist()
         # the foot link, or the tibia the foot sphere was merged into
         self._foot_links = [links.get(f'{leg}_foot', links[f'{leg}_tibia']) for leg in LEGS]
         self._foot_slot = {link: k for k, link in enumerate(self._foot_links)}
@@ -314,7 +315,7 @@ class World:
         if array.shape != (NUM_LEGS, 3):
             raise ValueError(f'targets have shape {array.shape}, expected (6, 3): legs {", ".join(LEGS)} '
                              'x joints TC, CTr, FTi')
-        if not np.all(np.isfinite(array)):
+        if not np.isfinite(array).all():
             bad = [LEGS[i] for i in range(NUM_LEGS) if not np.all(np.isfinite(array[i]))]
             raise ValueError(f'targets of leg(s) {", ".join(bad)} are not finite')
         return array
@@ -336,7 +337,8 @@ class World:
     def _advance(self, targets, noise):
         """Command the motors and run one control step of physics, averaging contacts and power."""
         cid, robot, cfg = self._client, self.robot, self.config
-        command = np.append(targets.reshape(-1), 0.0)
+        command = np.zeros(len(ALL_JOINTS))          # BJ (last) held at 0
+        command[:-1] = targets.reshape(-1)
         if noise and cfg.sim.motor_noise_rad > 0:
             command[:-1] += self._rng.normal(0.0, cfg.sim.motor_noise_rad, 3 * NUM_LEGS)
         limp = []
@@ -364,10 +366,13 @@ class World:
                                             targetVelocities=[0.0] * len(limp), forces=[0.0] * len(limp),
                                             physicsClientId=cid)
             self._rearm = False
-        else:
+        elif limp:
             p.setJointMotorControlArray(robot, [index[k] for k in driven], p.POSITION_CONTROL,
-                                        targetPositions=command[list(driven)].tolist(),
-                                        forces=self.max_force[list(driven)].tolist(), physicsClientId=cid)
+                                        targetPositions=command[driven].tolist(),
+                                        forces=self.max_force[driven].tolist(), physicsClientId=cid)
+        else:
+            p.setJointMotorControlArray(robot, index, p.POSITION_CONTROL, targetPositions=command.tolist(),
+                                        forces=self._max_force_list, physicsClientId=cid)
         contacts = [0.0] * NUM_LEGS
         power = 0.0
         slot = self._foot_slot
