@@ -49,12 +49,9 @@
       contact_noise_n: 0.0
     damage:
       mode: lifted             # lifted | limp | locked (set at start, shared by sim and injector)
+      schedule: ""             # timed damage, e.g. "90:R2,L3" (disable R2 and L3 at t = 90 s); set at
+                               # start, shared by injector, sim and gland (lock-step holds that step)
 
 hexapod_sim:
   ros__parameters:
     gui: false                 # true opens the PyBullet window
-
-damage_injector:
-  ros__parameters:
-    damage:
-      schedule: ""             # timed damage, e.g. "90:R2,L3" (disable R2 and L3 at t = 90 s)

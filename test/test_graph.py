@@ -158,7 +158,7 @@ def get_parameter(probe, node, name):
     ('hormone_gland', 'hormone.decay_convention', 'linear', r"not one of clearance, retention"),
     ('hormone_gland', 'hormone.window', 10, r'read-only'),
     ('cpg_L1', 'mechanism', 'ahm', r'read-only'),
-    ('damage_injector', 'damage.schedule', '10:R9', r"unknown leg 'R9'"),
+    ('damage_injector', 'damage.schedule', '10:R2', r'read-only'),
     ('hexapod_sim', 'sim.substeps', 12, r'read-only'),
 ])
 def test_invalid_parameter_set_is_refused_and_not_applied(graph, node, name, value, reason):

@@ -65,7 +65,8 @@ def test_lockstep_graph_run_equals_the_in_process_run(tmp_path):
     # non-default values in every section: a node that ignored its key would diverge from the runner
     overrides = ['sim.motor_noise_rad=0.002', 'hormone.mi_gain=0.16', 'hormone.gamma=0.002', 'cpg.bias=0.001',
                  'receptors.slot_steps=15', 'hormone.contact_signal=binary', 'sim.foot_friction=1.4']
-    graph = Graph(tmp_path / 'run', '--duration', str(duration), '--damage', 'none', '--seed', '3',
+    # scheduled damage and restore land at exactly their steps (the sim and gland hold for them)
+    graph = Graph(tmp_path / 'run', '--duration', str(duration), '--damage', '8:R2,L3;14:', '--seed', '3',
                   *[arg for item in overrides for arg in ('--set', item)])
     assert graph.wait(timeout=240) == 0, graph.output
     record = load_record(tmp_path / 'run' / 'record.csv')
@@ -77,8 +78,9 @@ def test_lockstep_graph_run_equals_the_in_process_run(tmp_path):
     assert len(record['t']) >= steps
     column = {name: expected[:, COLUMNS.index(name)] for name in COLUMNS}
     for name in ('x', 'y', 'z', 'roll', 'pitch', 'yaw', 'H_C', 'H_G', 'H_R', 'MI_L1', 'MI_R3', 'contact_L2',
-                 'receptor_R1'):
+                 'receptor_R1', 'contact_R2', 'enabled_R2', 'enabled_L3'):
         assert np.array_equal(record[name][:steps], column[name]), name
+    assert list(np.nonzero(np.diff(column['enabled_R2']))[0] + 1) == [80, 140]
     assert np.ptp(column['x']) > 0.1 and len(set(column['MI_L1'])) > 5  # it walked and adapted
 
 

@@ -10,6 +10,8 @@ from sensor_msgs.msg import JointState
 from graph_harness import new_domain
 from hexapod_hormone.core.config import Config
 from hexapod_hormone.core.legs import joint_names
+from hexapod_hormone.nodes import damage_hold
+from hexapod_hormone.nodes.damage_hold import DamageHold
 from hexapod_hormone.nodes.entry import parameter_argument
 from hexapod_hormone.nodes.params import ConfigParameters, StartupError, select_keys
 from hexapod_hormone.nodes.interface import parse_command, stamp
@@ -117,3 +119,28 @@ def test_runtime_set_is_validated_through_the_config_and_applied_only_when_valid
 ])
 def test_parameter_argument_reads_a_command_line_override(argv, value):
     assert parameter_argument('leg', argv) == value
+
+
+@pytest.mark.parametrize('schedule, steps, disabled, held', [
+    ('3:R2,L3', [2.9, 3.0], [], [False, True]),               # holds at the step that reaches 3 s
+    ('3:R2,L3', [3.0], ['L3', 'R2'], [False]),                # already so (a service did it): no hold
+    ('0.95:R2;1.0:L1', [1.0], [], [True]),                    # two entries due at one step: the last wins
+])
+def test_damage_hold_holds_exactly_the_steps_whose_legs_change(schedule, steps, disabled, held):
+    hold = DamageHold(schedule, active=True)
+    assert [hold.due(t, disabled) for t in steps] == held
+    assert not DamageHold(schedule, active=False).due(steps[-1], disabled)   # real-time: never holds
+
+
+def test_damage_hold_ends_when_the_legs_change_or_after_the_wait(monkeypatch):
+    now = [100.0]
+    monkeypatch.setattr(damage_hold.time, 'monotonic', lambda: now[0])
+    hold = DamageHold('1:R2,L3; 2:', active=True)
+    assert hold.due(1.0, []) and hold.holding
+    assert hold.release(['R2']) is None                       # half-way: still holding
+    assert hold.release(['L3', 'R2']) == {'L3', 'R2'} and not hold.holding
+    assert hold.due(2.0, ['L3', 'R2'])
+    now[0] += damage_hold.WAIT_S
+    assert hold.release(['L3', 'R2']) == frozenset() and not hold.holding   # no injector: gives up
+    hold.reset()
+    assert hold.due(1.0, []) and hold.required == {'L3', 'R2'}              # a reset re-arms it

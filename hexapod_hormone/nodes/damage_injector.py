@@ -2,8 +2,10 @@
 
 Publishes the latched ``/hexapod/<LEG>/enabled`` that the simulator and the gland follow.
 ``damage.schedule`` ("90:R2,L3") sets the disabled legs at those sim times; a service call
-changes the current set at once. ``damage.mode`` is shared with the simulator through the
-parameters file and fixed for the run.
+changes the current set at once. ``damage.schedule`` and ``damage.mode`` are shared with the
+simulator through the parameters file and fixed for the run (in lock-step the simulator holds a
+scheduled step until this node has applied its damage). A simulator reset (backward clock jump)
+re-arms the schedule.
 """
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -22,8 +24,7 @@ class DamageInjector(Node):
 
     def __init__(self):
         super().__init__(ifc.DAMAGE_NODE)
-        self.params = ConfigParameters(self, ('damage.',), writable={'damage.schedule'},
-                                       on_change=self._on_config)
+        self.params = ConfigParameters(self, ('damage.',))
         self.disabled = set()
         self.pubs = {leg: self.create_publisher(Bool, ifc.leg_topic(leg, 'enabled'), ifc.LATCHED) for leg in LEGS}
         for leg in LEGS:
@@ -31,26 +32,24 @@ class DamageInjector(Node):
                                 lambda req, resp, leg=leg: self._on_disable(leg, req, resp))
         self.create_service(Trigger, ifc.RESTORE_ALL, self._on_restore_all)
         self.create_service(Trigger, ifc.STATUS, self._on_status)
-        self._load_schedule(self.params.config.damage.schedule)
-        # evaluated on every /clock sample, so damage lands within a step or two of its time even
-        # when lock-step runs many times faster than real time
+        self._load_schedule()
+        # evaluated on every /clock sample: the lock-step simulator waits for it at a scheduled step
         self.create_subscription(ClockMsg, ifc.CLOCK, self._on_clock, 10)
+        self.jump = self.get_clock().create_jump_callback(ifc.BACKWARD_JUMP,
+                                                          post_callback=lambda jump: self._load_schedule())
         self._publish_all()
 
     @property
     def mode(self):
         return self.params.config.damage.mode
 
-    def _load_schedule(self, text):
+    def _load_schedule(self):
         """Keep the entries still ahead of the current sim time."""
         now = self.get_clock().now().nanoseconds * 1e-9
-        self.schedule = [(t, legs) for t, legs in parse_schedule(text) if t >= now]
+        self.schedule = [(t, legs) for t, legs in parse_schedule(self.params.config.damage.schedule) if t >= now]
         if self.schedule:
             plan = '; '.join(f'{t:g} s: {",".join(legs) or "restore all"}' for t, legs in self.schedule)
             self.get_logger().info(f'damage schedule ({self.mode}): {plan}')
-
-    def _on_config(self, config, changed):
-        self._load_schedule(config.damage.schedule)
 
     def _on_clock(self, msg):
         now = msg.clock.sec + msg.clock.nanosec * 1e-9

@@ -2,7 +2,9 @@
 
 Once a step's six foot contacts have arrived (and, in lock-step, the six commands and receptor
 states of the step that produced them) the gland updates and publishes ``/hormone/concentration``,
-``/hormone/stimulus`` and ``/hormone/binding``. A backward clock jump (simulator reset) restarts it.
+``/hormone/stimulus`` and ``/hormone/binding``. In lock-step a step where ``damage.schedule``
+changes the disabled legs waits for their ``enabled`` samples (damage_hold). A backward clock jump
+(simulator reset) restarts it.
 """
 import numpy as np
 from rclpy.node import Node
@@ -12,6 +14,7 @@ from std_msgs.msg import Bool, Float64
 from ..core.hormone import HormoneGland
 from ..core.legs import LEGS
 from . import interface as ifc
+from .damage_hold import DamageHold
 from .entry import run
 from .params import ConfigParameters
 
@@ -24,7 +27,7 @@ class HormoneNode(Node):
 
     def __init__(self):
         super().__init__(ifc.GLAND_NODE)
-        self.params = ConfigParameters(self, ('mechanism', 'timing', 'control_period', 'hormone.'),
+        self.params = ConfigParameters(self, ('mechanism', 'timing', 'control_period', 'hormone.', 'damage.schedule'),
                                        writable=LIVE_KEYS, on_change=self._on_config)
         config = self.params.config
         self.gland = HormoneGland(config.hormone, config.mechanism)
@@ -32,6 +35,7 @@ class HormoneNode(Node):
         n = len(LEGS)
         self.contacts, self.ctr, self.receptors = np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool)
         self.enabled = np.ones(n, dtype=bool)
+        self.damage = DamageHold(config.damage.schedule, self.lockstep)
         self._clear()
         self.pubs = {name: self.create_publisher(Float64, topic, ifc.HISTORY) for name, topic in
                      (('concentration', ifc.CONCENTRATION), ('stimulus', ifc.STIMULUS), ('binding', ifc.BINDING))}
@@ -45,6 +49,8 @@ class HormoneNode(Node):
             self.create_subscription(Bool, ifc.leg_topic(leg, 'enabled'),
                                      lambda msg, i=i: self._on_enabled(i, msg.data), ifc.LATCHED)
         self.jump = self.get_clock().create_jump_callback(ifc.BACKWARD_JUMP, post_callback=self._on_time_jump)
+        if self.damage.entries:
+            self.create_timer(0.25, self._on_damage_timer)  # ends a hold that no enabled sample ends
 
     def _clear(self):
         """Forget which inputs are fresh; ``commanded`` is False until a first command arrives."""
@@ -52,12 +58,14 @@ class HormoneNode(Node):
         self.fresh_command = set()
         self.fresh_receptor = set()
         self.commanded = False
+        self.step = 0              # updates since the start: the control step of the next update
 
     def _on_config(self, config, changed):
         self.gland.config = config.hormone
 
     def _on_time_jump(self, jump):
         self.gland.reset()
+        self.damage.reset()
         self._clear()
 
     def _on_contact(self, i, value):
@@ -82,6 +90,14 @@ class HormoneNode(Node):
 
     def _on_enabled(self, i, enabled):
         self.enabled[i] = enabled
+        self._on_damage_timer()
+
+    def _disabled(self):
+        return [leg for leg, on in zip(LEGS, self.enabled) if not on]
+
+    def _on_damage_timer(self):
+        if self.damage.holding and self.damage.release(self._disabled()) is not None:
+            self._maybe_update()
 
     def _maybe_update(self):
         n = len(LEGS)
@@ -90,9 +106,13 @@ class HormoneNode(Node):
         complete = len(self.fresh_command) == n and len(self.fresh_receptor) == n
         if self.lockstep and self.commanded and not complete:
             return  # this step's contacts arrived before the commands that produced them
+        if self.damage.holding or self.damage.due(self.step * self.params.config.control_period,
+                                                  self._disabled()):
+            return
         commands = self.ctr.copy() if self.commanded else None
         receptors = self.receptors.copy() if self.commanded else None
         self.gland.update(self.contacts, commands, receptors, self.enabled)
+        self.step += 1
         self.fresh_contact.clear()
         self.fresh_command.clear()
         self.fresh_receptor.clear()

@@ -3,8 +3,11 @@
 Lock-step (default): publish step k (foot contacts, ``/clock``, joint states, odometry), wait
 until each leg's ``joint_command`` has arrived, apply them for one control period, publish step k+1.
 While a command is missing the node holds, says which legs it waits for, and republishes
-``/clock`` so a restarted node can find the current time. Real-time: a steady timer steps every
-control period with the latest commands.
+``/clock`` so a restarted node can find the current time. At a step where ``damage.schedule``
+changes the disabled legs, the node publishes ``/clock`` first and holds the rest of the step until
+the damage injector's ``enabled`` samples have made that change, so the damage lands at exactly
+that step, as in the in-process runner. Real-time: a steady timer steps every control period with
+the latest commands.
 """
 import time
 
@@ -21,6 +24,7 @@ from ..core.cpg import stance_targets
 from ..core.geometry import rotation_matrix
 from ..core.legs import ALL_JOINTS, LEGS
 from . import interface as ifc
+from .damage_hold import WAIT_S, DamageHold
 from .entry import run
 from .params import ConfigParameters
 
@@ -41,7 +45,7 @@ class SimNode(Node):
     def __init__(self):
         super().__init__(ifc.SIM_NODE)
         self.params = ConfigParameters(self, ('mechanism', 'timing', 'control_period', 'seed', 'gui',
-                                              'sim.', 'damage.mode'))
+                                              'sim.', 'damage.'))
         config = self.params.config
         from ..sim.world import World
         self.world = World(config, measure_power=False)  # no topic carries the joint power
@@ -54,6 +58,7 @@ class SimNode(Node):
         self.paused = False
         self.accepting = False
         self.lateness = []
+        self.damage = DamageHold(config.damage.schedule, self.lockstep)
         self._create_interfaces()
         self.get_logger().info(f'{config.timing} mode, {config.mechanism}, physics dt '
                                f'{config.physics_dt * 1e3:.3f} ms, {"GUI" if config.gui else "headless"}')
@@ -115,6 +120,7 @@ class SimNode(Node):
     def _start(self, obs, grace):
         """Begin at ``obs`` (step 0): publish it now, or after the reset grace period."""
         self.obs = obs
+        self.damage.reset()
         self.arrived.clear()
         self.waiting_since = time.monotonic()
         self.last_warning = 0.0
@@ -164,6 +170,9 @@ class SimNode(Node):
             return
         if not (self.lockstep and self.accepting):
             return
+        if self.damage.holding:
+            self._end_damage_hold()
+            return
         waited = time.monotonic() - self.waiting_since
         missing = [leg for leg in LEGS if leg not in self.arrived]
         if waited >= WAIT_WARNING_S and missing:
@@ -179,9 +188,29 @@ class SimNode(Node):
         self.clock_pub.publish(ClockMsg(clock=now))
         return now
 
+    def _disabled(self):
+        return [leg for leg in LEGS if not self.enabled[leg]]
+
     def _publish(self, obs):
-        """Step ``obs.step``: foot contacts first (they start the chain gland -> CPGs -> commands
-        of the next step), then /clock, joint states and odometry."""
+        """Step ``obs.step``, or only its /clock while scheduled damage is due (see damage_hold)."""
+        if self.damage.due(obs.t, self._disabled()):
+            self._publish_clock(obs.step)     # the injector acts on this clock sample
+            return
+        self._publish_step(obs)
+
+    def _end_damage_hold(self):
+        required = self.damage.release(self._disabled())
+        if required is None:
+            return
+        if set(required) != set(self._disabled()):
+            self.get_logger().warn(f'scheduled damage at t = {self.obs.t:.1f} s ({", ".join(sorted(required)) or "none"}) '
+                                   f'not applied by {ifc.DAMAGE_NODE} within {WAIT_S:g} s; going on')
+        self.waiting_since = time.monotonic()
+        self._publish_step(self.obs)
+
+    def _publish_step(self, obs):
+        """Foot contacts first (they start the chain gland -> CPGs -> commands of the next
+        step), then /clock, joint states and odometry."""
         for pub, value in zip(self.contact_pubs, obs.contacts):
             pub.publish(Float64(data=float(value)))
         now = self._publish_clock(obs.step)
@@ -209,13 +238,15 @@ class SimNode(Node):
         if self.enabled[leg] == enabled:
             return
         self.enabled[leg] = enabled
-        self.world.set_disabled([name for name in LEGS if not self.enabled[name]])
+        self.world.set_disabled(self._disabled())
         mode = self.params.config.damage.mode
         self.get_logger().info(f'{leg} {"enabled" if enabled else f"disabled ({mode})"}')
+        if self.damage.holding:
+            self._end_damage_hold()
 
     def _on_reset(self, request, response):
         obs = self.world.reset()
-        self.world.set_disabled([leg for leg in LEGS if not self.enabled[leg]])
+        self.world.set_disabled(self._disabled())
         self.targets = stance_targets()
         if self.grace_timer is not None:
             self.destroy_timer(self.grace_timer)

@@ -1,0 +1,54 @@
+"""The lock-step hold at scheduled damage, shared by the simulator and the gland.
+
+In the in-process runner ``damage.schedule`` changes the disabled legs at the start of step k,
+before the gland masks that step's contacts and before the world applies that step's commands.
+Over the graph the damage injector reacts to ``/clock`` and its ``enabled`` samples reach the
+simulator and the gland a little later, each on its own path. So both nodes read the (read-only)
+schedule too and, at a step where it changes the disabled legs, hold that step until their own
+``enabled`` samples show the change, or until ``WAIT_S`` has passed (no injector running).
+"""
+import time
+
+from ..core.config import parse_schedule
+
+WAIT_S = 2.0
+
+
+class DamageHold:
+    """Which steps to hold, and when the hold ends."""
+
+    def __init__(self, schedule, active):
+        self.entries = parse_schedule(schedule) if active else []
+        self.reset()
+
+    def reset(self):
+        """Back to t = 0 (simulator reset): every entry is ahead again."""
+        self.next = 0
+        self.required = None
+        self.since = None
+
+    @property
+    def holding(self):
+        return self.required is not None
+
+    def due(self, t, disabled):
+        """Call once per step at its time ``t``: True (hold the step) when the entries due by ``t``
+        set other legs than ``disabled``."""
+        required = None
+        while self.next < len(self.entries) and t >= self.entries[self.next][0] - 1e-9:
+            required = frozenset(self.entries[self.next][1])
+            self.next += 1
+        if required is None or required == frozenset(disabled):
+            return False
+        self.required, self.since = required, time.monotonic()
+        return True
+
+    def release(self, disabled):
+        """End the hold once ``disabled`` is what the schedule set, or when ``WAIT_S`` has passed;
+        returns None (still holding), or the legs the schedule set (the hold has ended)."""
+        if self.required is None:
+            return None
+        if frozenset(disabled) != self.required and time.monotonic() - self.since < WAIT_S:
+            return None
+        required, self.required = self.required, None
+        return required
