@@ -46,7 +46,7 @@ def _parse_set(items):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seconds', type=float, default=40.0, help='simulated seconds per method')
-    parser.add_argument('--chunk', type=float, default=1.0, help='simulated seconds per A or B chunk')
+    parser.add_argument('--chunk', type=float, default=1.0, help='simulated seconds per A, B or C chunk')
     parser.add_argument('--mi', type=float, default=0.1, help='constant frequency input of the gait')
     parser.add_argument('--set', nargs='*', default=[], metavar='KEY=VALUE', help='config overrides')
     args = parser.parse_args(argv)

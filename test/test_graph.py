@@ -198,13 +198,29 @@ def test_a_burst_of_malformed_commands_never_costs_the_chain_a_step(graph):
     queue: with depth-1 readers one malformed sample at the wrong moment held the sim forever."""
     _, probe = graph
     pub = probe.node.create_publisher(JointState, '/hexapod/L1/joint_command', LATCHED)
-    assert probe.spin_until(lambda: pub.get_subscription_count() >= 2, timeout=5)
-    t0 = sim_time(probe)
-    for _ in range(100):
-        pub.publish(JointState(name=list(joint_names('L1')), position=[0.1, 0.8]))
-        time.sleep(0.005)
-    assert probe.spin_until(lambda: sim_time(probe) > t0 + 2.0, timeout=20)
-    probe.node.destroy_publisher(pub)
+    try:
+        assert probe.spin_until(lambda: pub.get_subscription_count() >= 2, timeout=5)
+        t0 = sim_time(probe)
+        for _ in range(100):
+            pub.publish(JointState(name=list(joint_names('L1')), position=[0.1, 0.8]))
+            time.sleep(0.005)
+        assert probe.spin_until(lambda: sim_time(probe) > t0 + 2.0, timeout=20)
+    finally:
+        probe.node.destroy_publisher(pub)
+
+
+def test_a_well_formed_command_for_another_step_is_dropped_and_the_run_goes_on(graph):
+    g, probe = graph
+    pub = probe.node.create_publisher(JointState, '/hexapod/L2/joint_command', LATCHED)
+    try:
+        assert probe.spin_until(lambda: pub.get_subscription_count() >= 2, timeout=5)
+        t0 = sim_time(probe)
+        pub.publish(JointState(name=list(joint_names('L2')), position=[0.1, 0.8, -2.1]))  # stamped t = 0
+        assert probe.spin_until(lambda: 'dropped joint_command of L2 stamped 0.000 s' in g.log('hexapod_sim'),
+                                timeout=15)
+        assert probe.spin_until(lambda: sim_time(probe) > t0 + 2.0, timeout=20)
+    finally:
+        probe.node.destroy_publisher(pub)
 
 
 def test_pause_holds_sim_time_and_resume_continues(graph):

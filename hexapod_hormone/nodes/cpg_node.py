@@ -3,13 +3,11 @@
 On every ``/hormone/concentration`` sample (one per control step) the leg's receptor binds or
 holds (MI_i), the CPG steps once, and the node publishes the leg's ``joint_command``,
 ``frequency_input`` and ``receptor``. The step index counts samples. A node started mid-run takes
-it from ``/clock``: the latched concentration can arrive before the first clock message, so the
-first sample waits for that message. A backward clock jump (simulator reset) restarts the leg.
+it from ``/clock`` and acts on the newest latched concentration sample (first_clock). A backward
+clock jump (simulator reset) restarts the leg.
 """
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
@@ -17,6 +15,7 @@ from ..core.controller import LegController
 from ..core.legs import LEGS, joint_names
 from . import interface as ifc
 from .entry import parameter_argument, run
+from .first_clock import FirstClock
 from .params import ConfigParameters, StartupError
 
 LEG_DESCRIPTION = f'which leg this node drives (required): one of {", ".join(LEGS)}'
@@ -40,9 +39,8 @@ class CpgNode(Node):
         self.mi_pub = self.create_publisher(Float64, ifc.leg_topic(leg, 'frequency_input'), ifc.HISTORY)
         self.receptor_pub = self.create_publisher(Bool, ifc.leg_topic(leg, 'receptor'), ifc.HISTORY)
         self.create_subscription(Float64, ifc.CONCENTRATION, self._on_concentration, ifc.LATCHED)
-        self.pending = None        # a first concentration sample that came before any clock message
-        self.first_clock = self.create_subscription(Clock, ifc.CLOCK, self._on_first_clock,
-                                                    QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.pending = None        # the newest concentration sample before the first step
+        self.first_clock = FirstClock(self, self.params.config.control_period, self._on_first_step)
         self.jump = self.get_clock().create_jump_callback(ifc.BACKWARD_JUMP, post_callback=self._on_time_jump)
         self.get_logger().info(f'{leg}: {self.params.config.mechanism}, receptor schedule '
                                f'{self.params.config.receptor_schedule}')
@@ -54,31 +52,27 @@ class CpgNode(Node):
         self.controller.reset()
         self.step = None
 
-    def _on_first_clock(self, msg):
-        """Start the step count at the first clock message (the subscription ends with the next
-        concentration sample: one clock message is all the node needs from it)."""
-        if self.first_clock is None or self.step is not None:
-            return
-        self.step = round((msg.clock.sec + msg.clock.nanosec * 1e-9) / self.params.config.control_period)
-        if self.pending is not None:
-            pending, self.pending = self.pending, None
-            self._on_concentration(pending)
+    def _on_first_step(self):
+        if self.step is None:
+            self.step = self.first_clock.index
+        pending, self.pending = self.pending, None
+        self._on_concentration(pending)
 
     def _on_concentration(self, msg):
-        if self.first_clock is not None and self.step is None:
+        if not self.first_clock.open:
             self.pending = msg
+            self.first_clock.sample()
             return
-        if self.first_clock is not None:
-            self.destroy_subscription(self.first_clock)
-            self.first_clock = None
         if self.step is None:  # after a reset
             self.step = round(self.get_clock().now().nanoseconds * 1e-9 / self.params.config.control_period)
         targets = self.controller.step(self.step, msg.data)
         command = JointState(name=list(joint_names(self.leg)), position=[float(v) for v in targets])
         command.header.stamp = ifc.stamp(self.step, self.params.config.control_period)  # the step it is for
         self.step += 1
-        self.command_pub.publish(command)  # first: the sim waits for it
+        # the receptor before the command: once the sim has every command it moves on, and the
+        # gland must not be left without this step's receptor if the node dies in between
         self.receptor_pub.publish(Bool(data=bool(self.controller.bound)))
+        self.command_pub.publish(command)
         self.mi_pub.publish(Float64(data=float(self.controller.frequency_input)))
 
 

@@ -12,6 +12,16 @@ import time
 from ..core.config import parse_schedule
 
 WAIT_S = 2.0
+TIME_TOLERANCE = 1e-9   # s: an entry at T is due at a step whose time is T within round-off (as the runner)
+
+
+def take_due(entries, start, t):
+    """(index after the entries due by ``t``, the disabled legs the last of them sets, or None)."""
+    required = None
+    while start < len(entries) and t >= entries[start][0] - TIME_TOLERANCE:
+        required = frozenset(entries[start][1])
+        start += 1
+    return start, required
 
 
 class DamageHold:
@@ -34,10 +44,7 @@ class DamageHold:
     def due(self, t, disabled):
         """Call once per step at its time ``t``: True (hold the step) when the entries due by ``t``
         set other legs than ``disabled``."""
-        required = None
-        while self.next < len(self.entries) and t >= self.entries[self.next][0] - 1e-9:
-            required = frozenset(self.entries[self.next][1])
-            self.next += 1
+        self.next, required = take_due(self.entries, self.next, t)
         if required is None or required == frozenset(disabled):
             return False
         self.required, self.since = required, time.monotonic()

@@ -3,9 +3,9 @@
 Publishes the latched ``/hexapod/<LEG>/enabled`` that the simulator and the gland follow.
 ``damage.schedule`` ("90:R2,L3") sets the disabled legs at those sim times; a service call
 changes the current set at once. ``damage.schedule`` and ``damage.mode`` are shared with the
-simulator through the parameters file and fixed for the run (in lock-step the simulator holds a
-scheduled step until this node has applied its damage). A simulator reset (backward clock jump)
-re-arms the schedule.
+simulator and the gland through the parameters file and fixed for the run (in lock-step they
+hold a scheduled step until this node has applied its damage). A simulator reset (``/clock`` going
+back) restores every leg and re-arms the schedule, as the in-process runner's reset does.
 """
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -15,6 +15,7 @@ from std_srvs.srv import SetBool, Trigger
 from ..core.config import parse_schedule
 from ..core.legs import LEGS
 from . import interface as ifc
+from .damage_hold import take_due
 from .entry import run
 from .params import ConfigParameters
 
@@ -32,31 +33,31 @@ class DamageInjector(Node):
                                 lambda req, resp, leg=leg: self._on_disable(leg, req, resp))
         self.create_service(Trigger, ifc.RESTORE_ALL, self._on_restore_all)
         self.create_service(Trigger, ifc.STATUS, self._on_status)
-        self._load_schedule()
+        self.schedule = parse_schedule(self.params.config.damage.schedule)
+        self.next_entry = 0
+        self.last_clock = 0.0
+        if self.schedule:
+            plan = '; '.join(f'{t:g} s: {",".join(legs) or "restore all"}' for t, legs in self.schedule)
+            self.get_logger().info(f'damage schedule ({self.mode}): {plan}')
         # evaluated on every /clock sample: the lock-step simulator waits for it at a scheduled step
         self.create_subscription(ClockMsg, ifc.CLOCK, self._on_clock, 10)
-        self.jump = self.get_clock().create_jump_callback(ifc.BACKWARD_JUMP,
-                                                          post_callback=lambda jump: self._load_schedule())
         self._publish_all()
 
     @property
     def mode(self):
         return self.params.config.damage.mode
 
-    def _load_schedule(self):
-        """Keep the entries still ahead of the current sim time."""
-        now = self.get_clock().now().nanoseconds * 1e-9
-        self.schedule = [(t, legs) for t, legs in parse_schedule(self.params.config.damage.schedule) if t >= now]
-        if self.schedule:
-            plan = '; '.join(f'{t:g} s: {",".join(legs) or "restore all"}' for t, legs in self.schedule)
-            self.get_logger().info(f'damage schedule ({self.mode}): {plan}')
-
     def _on_clock(self, msg):
         now = msg.clock.sec + msg.clock.nanosec * 1e-9
-        while self.schedule and now >= self.schedule[0][0]:
-            t, legs = self.schedule.pop(0)
+        if now < self.last_clock:                      # simulator reset
+            self.next_entry = 0
+            self._set(set())
+            self.get_logger().info('simulator reset: all legs restored, schedule re-armed')
+        self.last_clock = now
+        self.next_entry, legs = take_due(self.schedule, self.next_entry, now)
+        if legs is not None:                           # only the last of several due entries
             self._set(set(legs))
-            self.get_logger().info(f'scheduled at {t:g} s (now {now:.1f} s): {self._describe()}')
+            self.get_logger().info(f'scheduled damage at t = {now:.1f} s: {self._describe()}')
 
     def _set(self, disabled):
         changed = disabled ^ self.disabled

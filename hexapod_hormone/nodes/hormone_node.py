@@ -7,6 +7,7 @@ changes the disabled legs waits for their ``enabled`` samples (damage_hold). A b
 (simulator reset) restarts it.
 """
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
@@ -15,6 +16,7 @@ from ..core.hormone import HormoneGland
 from ..core.legs import LEGS
 from . import interface as ifc
 from .damage_hold import DamageHold
+from .first_clock import FirstClock
 from .entry import run
 from .params import ConfigParameters
 
@@ -36,6 +38,7 @@ class HormoneNode(Node):
         self.contacts, self.ctr, self.receptors = np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool)
         self.enabled = np.ones(n, dtype=bool)
         self.damage = DamageHold(config.damage.schedule, self.lockstep)
+        self.step = None           # the control step of the next update (first_clock)
         self._clear()
         self.pubs = {name: self.create_publisher(Float64, topic, ifc.HISTORY) for name, topic in
                      (('concentration', ifc.CONCENTRATION), ('stimulus', ifc.STIMULUS), ('binding', ifc.BINDING))}
@@ -49,8 +52,9 @@ class HormoneNode(Node):
             self.create_subscription(Bool, ifc.leg_topic(leg, 'enabled'),
                                      lambda msg, i=i: self._on_enabled(i, msg.data), ifc.LATCHED)
         self.jump = self.get_clock().create_jump_callback(ifc.BACKWARD_JUMP, post_callback=self._on_time_jump)
-        if self.damage.entries:
-            self.create_timer(0.25, self._on_damage_timer)  # ends a hold that no enabled sample ends
+        self.first_clock = FirstClock(self, config.control_period, self._on_first_step)
+        if self.damage.entries:  # ends a hold that no enabled sample ends (sim time stands still then)
+            self.create_timer(0.25, self._on_damage_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _clear(self):
         """Forget which inputs are fresh; ``commanded`` is False until a first command arrives."""
@@ -58,7 +62,6 @@ class HormoneNode(Node):
         self.fresh_command = set()
         self.fresh_receptor = set()
         self.commanded = False
-        self.step = 0              # updates since the start: the control step of the next update
 
     def _on_config(self, config, changed):
         self.gland.config = config.hormone
@@ -67,6 +70,7 @@ class HormoneNode(Node):
         self.gland.reset()
         self.damage.reset()
         self._clear()
+        self.step = round(self.get_clock().now().nanoseconds * 1e-9 / self.params.config.control_period)
 
     def _on_contact(self, i, value):
         self.contacts[i] = value
@@ -99,7 +103,15 @@ class HormoneNode(Node):
         if self.damage.holding and self.damage.release(self._disabled()) is not None:
             self._maybe_update()
 
+    def _on_first_step(self):
+        if self.step is None:
+            self.step = self.first_clock.index
+        self._maybe_update()
+
     def _maybe_update(self):
+        if not self.first_clock.open:
+            self.first_clock.sample()
+            return
         n = len(LEGS)
         if len(self.fresh_contact) < n:
             return

@@ -74,7 +74,7 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Relia
 COMMANDS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # Writers of per-step topics keep a deeper history, so that a slow or late observer (the recorder)
-# still receives every step; chain readers take only the newest.
+# still receives every step; chain readers other than joint_command's take only the newest.
 HISTORY = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # Observers that must see every sample: deep queues, history from before they joined.

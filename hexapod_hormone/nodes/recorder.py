@@ -6,10 +6,10 @@ one sample per control step, so the recorder queues each topic and writes row k 
 sample of every queue: exact in lock-step however far the recorder lags or however late it matched
 a publisher (the writers keep 1000 samples of history). In real-time mode, where a topic can skip
 a step, rows are written from the latest values once the odometry is MAX_LAG rows ahead. An
-``enabled`` change applies from the row of the newest odometry received before it: the simulator
-applied it during that step or later, so a change is placed at most a step or so early when the
-recorder's intake lags the simulator (the topics carry no step stamp). The file is flushed every row, so an interrupted run keeps
-every step recorded so far.
+``enabled`` change applies from the row of the recorder's sim time when it arrives: a scheduled
+change comes while the lock-step simulator holds that step, after its ``/clock``, so it lands on
+its own row; a service call lands on the step the simulator was in. The file is flushed every row,
+so an interrupted run keeps every step recorded so far.
 """
 import argparse
 import csv
@@ -40,7 +40,7 @@ class Recorder(Node):
 
     def __init__(self, path, duration):
         super().__init__('hexapod_recorder')
-        self.params = ConfigParameters(self, ('timing',))
+        self.params = ConfigParameters(self, ('timing', 'control_period'))
         self.lockstep = self.params.config.timing == 'lockstep'
         self.duration = duration
         self.file = open(path, 'w', newline='')
@@ -53,7 +53,7 @@ class Recorder(Node):
         self.latest = {key: 0.0 for key in self.keys}
         self.enabled = [True] * len(LEGS)
         self.changes = deque()          # (first row, leg index, enabled)
-        self.received = self.written = 0
+        self.written = 0
         self.started = time.monotonic()
         self.last_status = 0.0
         self.done = False
@@ -65,8 +65,11 @@ class Recorder(Node):
             for name, kind in PER_LEG:
                 self._subscribe(kind, ifc.leg_topic(leg, name), f'{name}_{leg}')
             self.create_subscription(Bool, ifc.leg_topic(leg, 'enabled'),
-                                     lambda m, i=i: self.changes.append((max(self.received - 1, 0), i, m.data)),
-                                     ifc.LATCHED)
+                                     lambda m, i=i: self._on_enabled(i, m.data), ifc.LATCHED)
+
+    def _on_enabled(self, i, enabled):
+        row = round(self.get_clock().now().nanoseconds * 1e-9 / self.params.config.control_period)
+        self.changes.append((row, i, enabled))
 
     def _subscribe(self, kind, topic, key):
         self.create_subscription(kind, topic, lambda m: self._on_sample(key, float(m.data)), ifc.OBSERVER)
@@ -79,7 +82,6 @@ class Recorder(Node):
 
     def _on_sample(self, key, value):
         self.queues[key].append(value)
-        self.received += key == 'odom'
         self._drain()
 
     def _drain(self, flush=False):

@@ -153,10 +153,22 @@ class SimNode(Node):
             return
         if not self.accepting:
             return
+        if self.lockstep and not self._for_this_step(leg, msg.header.stamp):
+            return
         self.targets[i] = targets
         self.arrived.add(leg)
         if self.lockstep and not self.paused and len(self.arrived) == len(LEGS):
             self._step()
+
+    def _for_this_step(self, leg, stamp):
+        """Lock-step takes only commands stamped with the step it waits for (a CPG node stamps its
+        command with its step), so a stray command cannot stand in for the CPG's."""
+        expected = ifc.stamp(self.obs.step, self.dt)
+        if (stamp.sec, stamp.nanosec) == (expected.sec, expected.nanosec):
+            return True
+        self.get_logger().warn(f'dropped joint_command of {leg} stamped {stamp.sec + stamp.nanosec * 1e-9:.3f} s: '
+                               f'the step waits for t = {self.obs.t:.3f} s', throttle_duration_sec=1.0)
+        return False
 
     def _on_tick(self):
         # lateness of this call against the timer's own schedule (it skips missed periods)
