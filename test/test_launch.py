@@ -3,6 +3,7 @@ equals the in-process closed loop."""
 import os
 import re
 import signal
+import subprocess
 import time
 
 import numpy as np
@@ -11,7 +12,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
 
-from graph_harness import Graph, Probe
+from graph_harness import ROOT, VENV_BIN, Graph, Probe, new_domain, ros_env
+from hexapod_hormone.core.legs import LEGS
+from hexapod_hormone.nodes.damage_hold import WAIT_S
 from hexapod_hormone.nodes.interface import LATCHED
 from hexapod_hormone.core.config import load_config
 from hexapod_hormone.core.record import COLUMNS
@@ -93,4 +96,31 @@ def test_realtime_mode_follows_the_wall_clock(tmp_path):
     assert late, graph.log('hexapod_sim')
     ticks, p50 = int(late[1]), float(late[2])
     assert ticks >= 35 and abs(p50) < 20.0  # 10 Hz on the wall clock; lock-step would not tick at all
-    assert len(load_record(tmp_path / 'run' / 'record.csv')['t']) == 41
+    record = load_record(tmp_path / 'run' / 'record.csv')
+    assert len(record['t']) == 41
+    assert record['H_C'].max() > 0.05 and np.ptp(record['x']) > 0.01  # the gland and CPGs took part
+
+
+def test_scheduled_damage_without_an_injector_holds_two_seconds_then_goes_on(tmp_path):
+    """The simulator and the gland hold the scheduled step for the injector's enabled samples; with
+    no injector running each gives up after 2 s (on the wall clock: sim time stands still)."""
+    domain = new_domain()
+    params = str(ROOT / 'config' / 'hexapod.yaml')
+    commands = [['sim_node'], ['hormone_node'], *[['cpg_node', '-p', f'leg:={leg}'] for leg in LEGS]]
+    logs = [tmp_path / f'{i}.log' for i in range(len(commands))]
+    procs = [subprocess.Popen([str(VENV_BIN / c[0]), '--ros-args', '--params-file', params,
+                               '-p', 'damage.schedule:=1:R2', *c[1:]], env=ros_env(domain),
+                              stdout=open(log, 'w'), stderr=subprocess.STDOUT) for c, log in zip(commands, logs)]
+    probe = Probe(domain)
+    clock = probe.collect(Clock, '/clock', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    gave_up = re.compile(r'\[(\d+\.\d+)\] \[(hexapod_sim|hormone_gland)\]: scheduled damage .* not applied by damage_injector')
+    try:
+        assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 2, timeout=60), logs[0].read_text()
+        sim, gland = (gave_up.search(log.read_text()) for log in logs[:2])
+        assert sim and gland, (logs[0].read_text(), logs[1].read_text())
+        assert float(gland[1]) - float(sim[1]) >= WAIT_S - 0.3  # the gland's hold starts as the sim's ends
+    finally:
+        probe.close()
+        for p in procs:
+            p.send_signal(signal.SIGINT)
+        assert [p.wait(timeout=10) for p in procs] == [0] * len(procs)

@@ -14,7 +14,7 @@ from rosgraph_msgs.msg import Clock
 
 from . import interface as ifc
 
-SETTLE_S = 0.2
+SETTLE_S = 0.05   # s: a replay burst arrives back to back; the real-time chain runs at 10 Hz
 
 
 class FirstClock:
@@ -29,7 +29,7 @@ class FirstClock:
         self.last_sample = None
         self.subscription = node.create_subscription(
             Clock, ifc.CLOCK, self._on_clock, QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
-        self.timer = node.create_timer(0.05, self._check, clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        self.timer = node.create_timer(SETTLE_S / 2, self._check, clock=RclClock(clock_type=ClockType.STEADY_TIME))
 
     def sample(self):
         """A chain sample arrived while closed."""

@@ -15,7 +15,7 @@ from std_msgs.msg import Bool, Float64
 from ..core.hormone import HormoneGland
 from ..core.legs import LEGS
 from . import interface as ifc
-from .damage_hold import DamageHold
+from .damage_hold import WAIT_S, DamageHold
 from .first_clock import FirstClock
 from .entry import run
 from .params import ConfigParameters
@@ -54,7 +54,7 @@ class HormoneNode(Node):
         self.jump = self.get_clock().create_jump_callback(ifc.BACKWARD_JUMP, post_callback=self._on_time_jump)
         self.first_clock = FirstClock(self, config.control_period, self._on_first_step)
         if self.damage.entries:  # ends a hold that no enabled sample ends (sim time stands still then)
-            self.create_timer(0.25, self._on_damage_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.create_timer(0.25, self._end_damage_hold, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _clear(self):
         """Forget which inputs are fresh; ``commanded`` is False until a first command arrives."""
@@ -94,14 +94,19 @@ class HormoneNode(Node):
 
     def _on_enabled(self, i, enabled):
         self.enabled[i] = enabled
-        self._on_damage_timer()
+        self._end_damage_hold()
 
     def _disabled(self):
         return [leg for leg, on in zip(LEGS, self.enabled) if not on]
 
-    def _on_damage_timer(self):
-        if self.damage.holding and self.damage.release(self._disabled()) is not None:
-            self._maybe_update()
+    def _end_damage_hold(self):
+        required = self.damage.release(self._disabled())
+        if required is None:
+            return
+        if set(required) != set(self._disabled()):
+            self.get_logger().warn(f'scheduled damage at step {self.step} ({", ".join(sorted(required)) or "none"}) '
+                                   f'not applied by {ifc.DAMAGE_NODE} within {WAIT_S:g} s; going on')
+        self._maybe_update()
 
     def _on_first_step(self):
         if self.step is None:
