@@ -137,10 +137,13 @@ def test_damage_hold_ends_when_the_legs_change_or_after_the_wait(monkeypatch):
     monkeypatch.setattr(damage_hold.time, 'monotonic', lambda: now[0])
     hold = DamageHold('1:R2,L3; 2:', active=True)
     assert hold.due(1.0, []) and hold.holding
-    assert hold.release(['R2']) is None                       # half-way: still holding
-    assert hold.release(['L3', 'R2']) == {'L3', 'R2'} and not hold.holding
+    warnings = []
+    logger = type('Logger', (), {'warn': lambda self, text: warnings.append(text)})()
+    assert not hold.release(['R2'], logger) and hold.holding    # half-way: still holding
+    assert hold.release(['L3', 'R2'], logger) and not hold.holding and not warnings
     assert hold.due(2.0, ['L3', 'R2'])
     now[0] += damage_hold.WAIT_S
-    assert hold.release(['L3', 'R2']) == frozenset() and not hold.holding   # no injector: gives up
+    assert hold.release(['L3', 'R2'], logger) and not hold.holding           # no injector: gives up
+    assert warnings == ['scheduled damage at t = 2.0 s (none) not applied by damage_injector within 2 s; going on']
     hold.reset()
     assert hold.due(1.0, []) and hold.required == {'L3', 'R2'}              # a reset re-arms it

@@ -10,6 +10,7 @@ schedule too and, at a step where it changes the disabled legs, hold that step u
 import time
 
 from ..core.config import parse_schedule
+from .interface import DAMAGE_NODE
 
 WAIT_S = 2.0
 TIME_TOLERANCE = 1e-9   # s: an entry at T is due at a step whose time is T within round-off (as the runner)
@@ -36,6 +37,7 @@ class DamageHold:
         self.next = 0
         self.required = None
         self.since = None
+        self.t = None
 
     @property
     def holding(self):
@@ -47,15 +49,19 @@ class DamageHold:
         self.next, required = take_due(self.entries, self.next, t)
         if required is None or required == frozenset(disabled):
             return False
-        self.required, self.since = required, time.monotonic()
+        self.required, self.since, self.t = required, time.monotonic(), t
         return True
 
-    def release(self, disabled):
-        """End the hold once ``disabled`` is what the schedule set, or when ``WAIT_S`` has passed;
-        returns None (still holding), or the legs the schedule set (the hold has ended)."""
+    def release(self, disabled, logger):
+        """End the hold once ``disabled`` is what the schedule set, or (with a warning on
+        ``logger``) when ``WAIT_S`` has passed; returns whether the hold has ended."""
         if self.required is None:
-            return None
-        if frozenset(disabled) != self.required and time.monotonic() - self.since < WAIT_S:
-            return None
-        required, self.required = self.required, None
-        return required
+            return False
+        applied = frozenset(disabled) == self.required
+        if not applied and time.monotonic() - self.since < WAIT_S:
+            return False
+        if not applied:
+            logger.warn(f'scheduled damage at t = {self.t:.1f} s ({", ".join(sorted(self.required)) or "none"}) '
+                        f'not applied by {DAMAGE_NODE} within {WAIT_S:g} s; going on')
+        self.required = None
+        return True

@@ -15,7 +15,7 @@ from std_msgs.msg import Bool, Float64
 from ..core.hormone import HormoneGland
 from ..core.legs import LEGS
 from . import interface as ifc
-from .damage_hold import WAIT_S, DamageHold
+from .damage_hold import DamageHold
 from .first_clock import FirstClock
 from .entry import run
 from .params import ConfigParameters
@@ -100,13 +100,8 @@ class HormoneNode(Node):
         return [leg for leg, on in zip(LEGS, self.enabled) if not on]
 
     def _end_damage_hold(self):
-        required = self.damage.release(self._disabled())
-        if required is None:
-            return
-        if set(required) != set(self._disabled()):
-            self.get_logger().warn(f'scheduled damage at step {self.step} ({", ".join(sorted(required)) or "none"}) '
-                                   f'not applied by {ifc.DAMAGE_NODE} within {WAIT_S:g} s; going on')
-        self._maybe_update()
+        if self.damage.release(self._disabled(), self.get_logger()):
+            self._maybe_update()
 
     def _on_first_step(self):
         if self.step is None:

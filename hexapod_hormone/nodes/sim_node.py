@@ -24,7 +24,7 @@ from ..core.cpg import stance_targets
 from ..core.geometry import rotation_matrix
 from ..core.legs import ALL_JOINTS, LEGS
 from . import interface as ifc
-from .damage_hold import WAIT_S, DamageHold
+from .damage_hold import DamageHold
 from .entry import run
 from .params import ConfigParameters
 
@@ -211,12 +211,8 @@ class SimNode(Node):
         self._publish_step(obs)
 
     def _end_damage_hold(self):
-        required = self.damage.release(self._disabled())
-        if required is None:
+        if not self.damage.release(self._disabled(), self.get_logger()):
             return
-        if set(required) != set(self._disabled()):
-            self.get_logger().warn(f'scheduled damage at t = {self.obs.t:.1f} s ({", ".join(sorted(required)) or "none"}) '
-                                   f'not applied by {ifc.DAMAGE_NODE} within {WAIT_S:g} s; going on')
         self.waiting_since = time.monotonic()
         self._publish_step(self.obs)
 
