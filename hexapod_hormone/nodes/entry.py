@@ -1,4 +1,5 @@
 """The Jazzy entry-point pattern shared by every executable."""
+import faulthandler
 import os
 import signal
 import sys
@@ -8,6 +9,12 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from .params import StartupError
+
+# Fast DDS (2.14) can deadlock while it tears down a participant whose peers leave at the same time
+# (seen: about 1 in 200 node stops when a whole graph gets SIGTERM at once; the main thread then
+# spins inside rmw_destroy_node for good). Past this deadline faulthandler's watchdog, a C thread
+# that needs no GIL, prints where the process hangs and ends it with exit code 1.
+SHUTDOWN_DEADLINE_S = 3.0
 
 
 def _executor(node):
@@ -26,7 +33,8 @@ def run(make_node, args=None, done=None):
     destroyed before the context shuts down, so no callback ever publishes on a dead context and
     Ctrl-C prints no traceback. The loop uses ``spin_once`` because this rclpy's
     ``EventsExecutor.spin()`` never fires timers. Returns the exit code: 0 on a normal or
-    signalled stop, 2 when the node refused its parameters (the reason is printed).
+    signalled stop, 2 when the node refused its parameters (the reason is printed). A teardown
+    that hangs past ``SHUTDOWN_DEADLINE_S`` ends the process with code 1 (see above).
     """
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -45,12 +53,21 @@ def run(make_node, args=None, done=None):
         print(f'[ERROR] {exc}', file=sys.stderr)
         return 2
     finally:
+        _teardown(node, executor)
+    return 0
+
+
+def _teardown(node, executor):
+    """Shut the executor down, destroy the node and the context, under the shutdown deadline."""
+    faulthandler.dump_traceback_later(SHUTDOWN_DEADLINE_S, exit=True, file=sys.__stderr__)
+    try:
         if executor is not None:
             executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    finally:
+        faulthandler.cancel_dump_traceback_later()
 
 
 def parameter_argument(name, argv=None):
