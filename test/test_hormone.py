@@ -121,4 +121,4 @@ def test_first_update_without_command_records_nothing():
 def test_abs_pearson_handles_sign_and_constant_columns():
     x = np.array([[0.0, 1.0, 5.0], [1.0, 2.0, 5.0], [2.0, 0.0, 5.0]])
     y = np.array([[2.0, 1.0, 1.0], [1.0, 2.0, 2.0], [0.0, 0.0, 3.0]])
-    assert abs_pearson(x, y).tolist() == pytest.approx([1.0, 1.0, 0.0])
+    assert abs_pearson(np.hstack((x, y))).tolist() == pytest.approx([1.0, 1.0, 0.0])

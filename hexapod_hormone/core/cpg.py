@@ -129,17 +129,17 @@ def premotor(kind, p, v, tc_previous):
 
 
 def amosii_angles(kind, tc, ctr, fti):
-    """AMOSIIv2 motor mapping (MODEL.md §3): pre-motor values to joint angles in rad."""
-    return np.radians([_linear(tc, TC_PREMOTOR_SPAN, *TC_RANGE_DEG[kind]),
-                       _linear(ctr, 1.0, *CTR_RANGE_DEG),
-                       _linear(fti, FTI_PREMOTOR_SPAN, *FTI_RANGE_DEG)])
+    """AMOSIIv2 motor mapping (MODEL.md §3): pre-motor values to joint angles (TC, CTr, FTi) in rad."""
+    return (math.radians(_linear(tc, TC_PREMOTOR_SPAN, *TC_RANGE_DEG[kind])),
+            math.radians(_linear(ctr, 1.0, *CTR_RANGE_DEG)),
+            math.radians(_linear(fti, FTI_PREMOTOR_SPAN, *FTI_RANGE_DEG)))
 
 
 def teaching_angles(leg, o):
     """Teaching-code fallback: TC = 0.5*o2, CTr = 0.2*o1 + 0.5, FTi = 0.2*o1 - 0.9 as servo
-    commands in [-1, 1], each spread linearly over its joint's limits; returns rad."""
+    commands in [-1, 1], each spread linearly over its joint's limits; returns (TC, CTr, FTi) in rad."""
     commands = (0.5 * o[1], 0.2 * o[0] + 0.5, 0.2 * o[0] - 0.9)
-    return np.radians([_linear(u, 1.0, lo, hi) for u, (lo, hi) in zip(commands, joint_limits_deg(leg))])
+    return tuple(math.radians(_linear(u, 1.0, lo, hi)) for u, (lo, hi) in zip(commands, joint_limits_deg(leg)))
 
 
 def stance_posture(leg):
@@ -169,7 +169,7 @@ class LegCpg:
     """One leg's CPG network (modules I-IV, pre-motor neurons, motor mapping).
 
     ``step(frequency_input)`` advances one control step and returns the joint targets
-    (TC, CTr, FTi) in rad; ``premotor`` holds the last pre-motor values.
+    (TC, CTr, FTi) in rad as a tuple of floats; ``premotor`` holds the last pre-motor values.
     """
 
     def __init__(self, leg, config, tripod=False):

@@ -17,13 +17,14 @@ def frequency_input(concentration, config):
     return min(max(config.mi_gain * concentration + config.mi_offset, config.mi_min), config.mi_max)
 
 
-def abs_pearson(x, y):
-    """Per-column |Pearson correlation| of ``x`` and ``y`` (shape (n, legs)); 0 where a variance is 0."""
-    dx = x - x.mean(axis=0)
-    dy = y - y.mean(axis=0)
-    sxx = np.einsum('ij,ij->j', dx, dx)
-    syy = np.einsum('ij,ij->j', dy, dy)
-    sxy = np.einsum('ij,ij->j', dx, dy)
+def abs_pearson(window):
+    """|Pearson correlation| of column j with column j + k of ``window`` (shape (n, 2k): x | y), for
+    each j < k; 0 where a variance is 0. One centring and one reduction serve both halves."""
+    k = window.shape[1] // 2
+    d = window - window.mean(axis=0)
+    ss = np.einsum('ij,ij->j', d, d)
+    sxx, syy = ss[:k], ss[k:]
+    sxy = np.einsum('ij,ij->j', d[:, :k], d[:, k:])
     flat = (sxx <= FLAT_VARIANCE) | (syy <= FLAT_VARIANCE)
     r = np.abs(sxy) / np.sqrt(np.where(flat, 1.0, sxx * syy))
     return np.where(flat, 0.0, np.minimum(r, 1.0))
@@ -56,9 +57,8 @@ class HormoneGland:
         self.reset()
 
     def reset(self):
-        """Back to H_C(0) = 0 with an all-zero window."""
-        self._contacts = np.zeros((self.config.window, NUM_LEGS))
-        self._commands = np.zeros((self.config.window, NUM_LEGS))
+        """Back to H_C(0) = 0 with an all-zero window (columns: six contact signals, six CTr commands)."""
+        self._window = np.zeros((self.config.window, 2 * NUM_LEGS))
         self._next = 0
         self.correlations = np.zeros(NUM_LEGS)
         self.concentration = 0.0
@@ -82,8 +82,8 @@ class HormoneGland:
         if enabled is not None:
             signal = np.where(np.asarray(enabled, dtype=bool), signal, 0.0)
         if ctr_commands is not None:
-            self._contacts[self._next] = signal
-            self._commands[self._next] = ctr_commands
+            self._window[self._next, :NUM_LEGS] = signal
+            self._window[self._next, NUM_LEGS:] = ctr_commands
             self._next = (self._next + 1) % self.config.window
         self.stimulus = self._stimulus()
         bound = 0.0 if receptors is None else float(np.count_nonzero(receptors))
@@ -93,7 +93,7 @@ class HormoneGland:
 
     def _stimulus(self):
         """H_G(t): mean (or clipped sum) over legs of |r(contact_i, CTr_i)| over the window."""
-        self.correlations = abs_pearson(self._contacts, self._commands)
+        self.correlations = abs_pearson(self._window)
         if self.config.stimulus_reduction == 'sum':
             return float(min(self.correlations.sum(), 1.0))
         return float(self.correlations.mean())
