@@ -1,7 +1,8 @@
 """Benchmark of the ROS graph (headless), measured in one run:
 
 - lock-step real-time factor of the nine nodes (sim, six CPGs, gland, damage injector) over
-  --seconds of sim time (target >= 10, aim 20), timed from /clock by a probe; the same with
+  --seconds of sim time (target >= 10, aim 20), from /clock samples that a probe takes only at the
+  start, the end and a few times between (no standing extra reader); the same with
   scripts/launch.sh's recorder attached (it subscribes to 28 topics); and the in-process closed
   loop over the same sim time (the graph's overhead as a ratio);
 - real-time mode tick lateness p50 / p99 (target p99 <= 5 ms), from the sim node's own log;
@@ -59,6 +60,25 @@ def graph_run(out, seconds, timing):
     return (end - first[0]) / max(sim_seconds(record) - first[1], 1e-9), peak, graph
 
 
+def clock_sample(probe, after=0.0, timeout=120.0):
+    """(arrival time, sim time) of the first /clock sample past ``after`` s, read by a subscription
+    that exists only meanwhile: a standing one would add a reader, and its CPU, to every step."""
+    got = []
+
+    def on_clock(msg):
+        t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        if t > after and not got:
+            got.append((time.monotonic(), t))
+    qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+    sub = probe.node.create_subscription(Clock, '/clock', on_clock, qos)
+    try:
+        if not probe.spin_until(lambda: got, timeout):
+            raise RuntimeError(f'no /clock past {after} s within {timeout} s')
+        return got[0]
+    finally:
+        probe.node.destroy_subscription(sub)
+
+
 def nine_nodes(seconds, domain):
     """Start the nine nodes with the shipped parameters; returns (RTF from /clock, peak RSS MB)."""
     params = str(ROOT / 'config' / 'hexapod.yaml')
@@ -68,15 +88,14 @@ def nine_nodes(seconds, domain):
                               env=ros_env(domain), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
              for c in commands]
     probe = Probe(domain)
-    clock = probe.collect(Clock, '/clock', QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
-
-    def now():
-        return clock[-1].clock.sec + clock[-1].clock.nanosec * 1e-9 if clock else 0.0
     try:
-        probe.spin_until(lambda: now() > 1.0, timeout=120)
-        wall0, sim0 = time.monotonic(), now()
-        probe.spin_until(lambda: now() >= sim0 + seconds, timeout=30 * seconds)
-        rtf = (now() - sim0) / (time.monotonic() - wall0)
+        wall0, sim0 = clock_sample(probe, after=1.0)
+        wall1, sim1 = wall0, sim0
+        while sim1 < sim0 + seconds:  # sleep towards the end at the rate seen so far, then look
+            rate = (sim1 - sim0) / (wall1 - wall0) if sim1 > sim0 else 5.0
+            time.sleep(min(max((sim0 + seconds - sim1) / rate, 0.2), 10.0))
+            wall1, sim1 = clock_sample(probe)
+        rtf = (sim1 - sim0) / (wall1 - wall0)
         peak = rss_mb([p.pid for p in procs])
     finally:
         probe.close()
