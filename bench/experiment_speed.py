@@ -9,7 +9,8 @@
    ``stepSimulation`` calls of one control step timed; B = one full closed-loop step (controller:
    CPGs + receptors + gland; ``World.step``: commands, physics, contact and power readout,
    observation; and the CSV row of the recording). Same robot, same gait, same simulated time,
-   so B/A is what the closed loop adds to bare physics (target <= 1.15).
+   so B/A is what the closed loop adds to bare physics (target <= 1.15). Printed as the ratio of
+   the totals and as the median over the adjacent A/B chunk pairs.
 2. Wall time of ``all`` (the paper's 40 runs: walk 10 + damage 5 + 5 per mechanism, ahm and iahm)
    on ``--jobs`` processes at two short durations D1, D2 s per run, extrapolated along the line
    through them to 300 s per run (so the fixed per-run start-up is not scaled; labelled as an
@@ -24,6 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import pybullet as p
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -37,7 +39,8 @@ FULL_DURATION = 300.0
 
 
 def overhead(mechanism, seconds, chunk):
-    """(raw ms, closed-loop ms) per simulated second, interleaved A/B on one world."""
+    """(raw ms, closed-loop ms) per simulated second, interleaved A/B on one world, and the B/A
+    ratio of every adjacent pair of chunks."""
     config = load_config(overrides={**NOISE, 'mechanism': mechanism})
     loop = ClosedLoop(config)
     world = loop.world
@@ -48,8 +51,10 @@ def overhead(mechanism, seconds, chunk):
     per_chunk = max(1, round(chunk / config.control_period))
     chunks = max(1, round(seconds / config.control_period / per_chunk))
     raw = closed = 0.0
+    pairs = []
     try:
         for _ in range(chunks):
+            raw_before, closed_before = raw, closed
             for _ in range(per_chunk):                                  # A: bare physics
                 out = loop.controller.step(loop.observation.contacts, loop.enabled)
                 command = [float(a) for a in out.targets.ravel()] + [0.0]
@@ -66,10 +71,11 @@ def overhead(mechanism, seconds, chunk):
                 recording.rows.append(record_row(obs, out, enabled))
                 recording.power.append(loop.observation.power)
                 closed += time.perf_counter() - t0
+            pairs.append((closed - closed_before) / (raw - raw_before))
     finally:
         loop.close()
     simulated = chunks * per_chunk * config.control_period
-    return 1000 * raw / simulated, 1000 * closed / simulated, config
+    return 1000 * raw / simulated, 1000 * closed / simulated, np.array(pairs), config
 
 
 def all_wall_time(duration, mechanisms, jobs):
@@ -95,12 +101,15 @@ def main(argv=None):
     parser.add_argument('--from-results', type=Path, default=None, help='a finished full run to sum up')
     args = parser.parse_args(argv)
 
-    raw_ms, closed_ms, config = overhead(args.mechanism, args.seconds, args.chunk)
+    raw_ms, closed_ms, pairs, config = overhead(args.mechanism, args.seconds, args.chunk)
     print(f'[1] {args.mechanism}, physics step {config.physics_dt * 1000:.3f} ms ({config.sim.substeps} substeps '
           f'per 0.1 s control step), {args.seconds:g} s simulated per method, A/B chunks of {args.chunk:g} s')
     print(f'    raw stepSimulation     {raw_ms:7.1f} ms per simulated s')
     print(f'    closed loop + record   {closed_ms:7.1f} ms per simulated s')
-    print(f'    ratio closed/raw       {closed_ms / raw_ms:7.3f}   (target <= 1.15)')
+    print(f'    ratio closed/raw       {closed_ms / raw_ms:7.3f}   (target <= 1.15; total B time / total A time)')
+    q1, median, q3 = np.percentile(pairs, [25, 50, 75])
+    print(f'    median of {pairs.size} A/B pairs {median:7.3f}   (quartiles {q1:.3f}-{q3:.3f}; a burst of load '
+          'on the host moves one pair, not the median)')
     print(f'    => one {FULL_DURATION:g} s run: {closed_ms * FULL_DURATION / 1000:.1f} s of closed loop '
           f'({raw_ms * FULL_DURATION / 1000:.1f} s of it bare physics)')
 
