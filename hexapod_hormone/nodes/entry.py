@@ -11,7 +11,7 @@ from rclpy.signals import SignalHandlerOptions
 from .params import StartupError
 
 # Fast DDS (2.14) can deadlock while it tears down a participant whose peers leave at the same time
-# (seen: about 1 in 200 node stops when a whole graph gets SIGTERM at once; the main thread then
+# (seen: 2 in about 250 node stops when a whole graph got SIGTERM at once; the main thread then
 # spins inside rmw_destroy_node for good). Past this deadline faulthandler's watchdog, a C thread
 # that needs no GIL, prints where the process hangs and ends it with exit code 1.
 SHUTDOWN_DEADLINE_S = 3.0
