@@ -77,6 +77,6 @@ COMMANDS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=Re
 # still receives every step; chain readers other than joint_command's take only the newest.
 HISTORY = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# Observers that must see every sample: deep queues, history from before they joined.
-OBSERVER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Observers that must see every sample: a reader queue as deep as the writers' history, and that
+# history from before they joined.
+OBSERVER = HISTORY
