@@ -8,6 +8,7 @@ import rclpy
 import yaml
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from .params import StartupError
 
@@ -16,6 +17,10 @@ from .params import StartupError
 # spins inside rmw_destroy_node for good). Past this deadline faulthandler's watchdog, a C thread
 # that needs no GIL, prints where the process hangs and ends it with exit code 1.
 SHUTDOWN_DEADLINE_S = 3.0
+# s: how often the spin loop looks at the stop flag and ``done``. Within a slice the executor runs
+# every callback that comes without returning to the loop: the nine-node graph used 5 % less CPU
+# per control step than with one ``spin_once`` per callback (14.1 vs 14.9 ms, 3 interleaved pairs).
+SPIN_SLICE_S = 0.1
 
 
 def _executor(node):
@@ -36,10 +41,11 @@ def _executor(node):
 def run(make_node, args=None, done=None):
     """``rclpy.init``, build the node, spin it until SIGINT / SIGTERM (or ``done(node)``), clean up.
 
-    The signals only set a flag: the spin loop stops between two callbacks and the node is
+    The signals only set a flag: the spin loop stops at the end of its slice and the node is
     destroyed before the context shuts down, so no callback ever publishes on a dead context and
-    Ctrl-C prints no traceback. The loop uses ``spin_once`` because this rclpy's
-    ``EventsExecutor.spin()`` never fires timers. Returns the exit code: 0 on a normal or
+    Ctrl-C prints no traceback. The loop spins in slices of ``SPIN_SLICE_S`` (on a future that
+    never completes) because this rclpy's ``EventsExecutor.spin()`` never fires timers and burns a
+    core. Returns the exit code: 0 on a normal or
     signalled stop, 2 when the node refused its parameters (the reason is printed). A teardown
     that hangs past ``SHUTDOWN_DEADLINE_S`` ends the process with code 1 (see above).
     """
@@ -52,8 +58,9 @@ def run(make_node, args=None, done=None):
         node = make_node()
         executor = _executor(node)
         executor.add_node(node)
+        never = Future()
         while not stop and rclpy.ok(context=node.context) and not (done and done(node)):
-            executor.spin_once(timeout_sec=0.1)
+            executor.spin_until_future_complete(never, timeout_sec=SPIN_SLICE_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except StartupError as exc:
