@@ -1,5 +1,6 @@
 """The nodes' pure helpers and the parameter layer, in one process (no subprocesses, no DDS peers)."""
 import math
+import types
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from hexapod_hormone.nodes.damage_hold import DamageHold
 from hexapod_hormone.nodes.entry import parameter_argument
 from hexapod_hormone.nodes.params import ConfigParameters, StartupError, select_keys
 from hexapod_hormone.nodes.interface import parse_command, stamp
+from hexapod_hormone.nodes.recorder import Recorder
 from hexapod_hormone.nodes.sim_node import body_twist
 
 
@@ -23,6 +25,21 @@ from hexapod_hormone.nodes.sim_node import body_twist
 def test_stamp_is_exact_integer_nanoseconds(step, period, sec, nanosec):
     t = stamp(step, period)
     assert (t.sec, t.nanosec) == (sec, nanosec)
+
+
+# schedule "1:R2; 2:" at 10 Hz: R2 disabled at step 10, restored at step 20
+@pytest.mark.parametrize('leg,enabled,clock_row,lockstep,row', [
+    ('R2', False, 10, True, 10),    # the scheduled change, with the recorder's clock on its step
+    ('R2', False, 9, True, 10),     # ... or still one step behind (the sample overtook /clock)
+    ('R2', True, 19, True, 20),     # the scheduled restore
+    ('R2', False, 5, True, 5),      # a service call before the schedule's entry
+    ('R2', True, 15, True, 15),     # a service call restoring R2 between the entries
+    ('L1', False, 9, True, 9),      # a leg the schedule does not touch
+    ('R2', False, 9, False, 9),     # real time: where the recorder's clock is
+])
+def test_recorder_puts_a_scheduled_enabled_change_on_its_step(leg, enabled, clock_row, lockstep, row):
+    recorder = types.SimpleNamespace(lockstep=lockstep, schedule=[(10, {'R2'}), (20, set())])
+    assert Recorder._scheduled_row(recorder, leg, enabled, clock_row) == row
 
 
 def test_parse_command_accepts_a_well_formed_command():

@@ -6,9 +6,11 @@ one sample per control step, so the recorder queues each topic and writes row k 
 sample of every queue: exact in lock-step however far the recorder lags or however late it matched
 a publisher (the writers keep 1000 samples of history). In real-time mode, where a topic can skip
 a step, rows are written from the latest values once the odometry is MAX_LAG rows ahead. An
-``enabled`` change applies from the row of the recorder's sim time when it arrives: a scheduled
-change comes while the lock-step simulator holds that step, after its ``/clock``, so it lands on
-its own row; a service call lands on the step the simulator was in. The file is flushed every row,
+``enabled`` change applies from the row of the recorder's sim time when it arrives (a service call
+lands on the step the simulator was in). In lock-step, a change that ``damage.schedule`` makes
+lands on its scheduled row: the simulator holds that step until the change is applied, but the
+injector's sample may overtake the simulator's ``/clock`` of that step on its way here (the
+recorder's clock then still reads the step before). The file is flushed every row,
 so an interrupted run keeps every step recorded so far.
 """
 import argparse
@@ -23,6 +25,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from std_msgs.msg import Bool, Float64
 
+from ..core.config import parse_schedule
 from ..core.geometry import quaternion_to_rpy
 from ..core.legs import LEGS
 from ..core.record import COLUMNS, make_row
@@ -40,8 +43,11 @@ class Recorder(Node):
 
     def __init__(self, path, duration):
         super().__init__('hexapod_recorder')
-        self.params = ConfigParameters(self, ('timing', 'control_period'))
+        self.params = ConfigParameters(self, ('timing', 'control_period', 'damage.schedule'))
         self.lockstep = self.params.config.timing == 'lockstep'
+        self.dt = self.params.config.control_period
+        schedule = parse_schedule(self.params.config.damage.schedule)
+        self.schedule = [(round(t / self.dt), set(legs)) for t, legs in schedule]   # (step, disabled legs)
         self.duration = duration
         self.file = open(path, 'w', newline='')
         self.writer = csv.writer(self.file)
@@ -68,8 +74,19 @@ class Recorder(Node):
                                      lambda m, i=i: self._on_enabled(i, m.data), ifc.LATCHED)
 
     def _on_enabled(self, i, enabled):
-        row = round(self.get_clock().now().nanoseconds * 1e-9 / self.params.config.control_period)
-        self.changes.append((row, i, enabled))
+        row = round(self.get_clock().now().nanoseconds * 1e-9 / self.dt)
+        self.changes.append((self._scheduled_row(LEGS[i], enabled, row), i, enabled))
+
+    def _scheduled_row(self, leg, enabled, row):
+        """The step of the schedule entry that made this change (lock-step, the newest entry due by
+        ``row + 1`` if it changes ``leg`` to ``enabled``), else ``row``."""
+        due = [entry for entry in self.schedule if entry[0] <= row + 1] if self.lockstep else []
+        if not due:
+            return row
+        step, disabled = due[-1]
+        before = due[-2][1] if len(due) > 1 else set()
+        makes_it = (leg not in disabled) == enabled and (leg not in before) != enabled
+        return step if makes_it else row
 
     def _subscribe(self, kind, topic, key):
         self.create_subscription(kind, topic, lambda m: self._on_value(key, float(m.data)), ifc.OBSERVER)
