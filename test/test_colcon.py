@@ -30,6 +30,7 @@ def test_colcon_installs_index_marker_share_files_and_every_executable(install):
     assert {p.name for p in (share / 'urdf').iterdir()} == {p.name for p in (ROOT / 'urdf').glob('*.urdf')}
     assert (share / 'config/hexapod.yaml').read_text() == (ROOT / 'config/hexapod.yaml').read_text()
     assert (share / 'scripts/launch.sh').is_file()
+    assert (share / 'launch/hexapod.launch.py').read_text() == (ROOT / 'launch/hexapod.launch.py').read_text()
     for exe in EXECUTABLES:
         assert (prefix / 'lib/hexapod_hormone' / exe).stat().st_mode & 0o111, exe
 

@@ -15,9 +15,10 @@ THIRD_PARTY = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'matplotlib': '
 
 
 def imported_modules():
-    """Top-level modules imported anywhere in the package, except the standard library and itself."""
+    """Top-level modules imported anywhere in the package or its launch file, except the standard
+    library and the package itself."""
     names = set()
-    for path in (ROOT / 'hexapod_hormone').rglob('*.py'):
+    for path in [*(ROOT / 'hexapod_hormone').rglob('*.py'), *(ROOT / 'launch').glob('*.launch.py')]:
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Import):
                 names.update(alias.name.split('.')[0] for alias in node.names)
@@ -43,6 +44,6 @@ def test_no_exec_depend_is_unused():
 
 def test_the_imports_are_the_expected_ones():
     """A new third-party import needs its rosdep key in THIRD_PARTY (and package.xml)."""
-    ros = {'rclpy', 'ament_index_python', 'builtin_interfaces', 'rcl_interfaces', 'std_msgs', 'std_srvs',
+    ros = {'rclpy', 'launch', 'launch_ros', 'ament_index_python', 'builtin_interfaces', 'rcl_interfaces', 'std_msgs', 'std_srvs',
            'sensor_msgs', 'nav_msgs', 'rosgraph_msgs'}
     assert imported_modules() - ros <= set(THIRD_PARTY), imported_modules() - ros - set(THIRD_PARTY)
