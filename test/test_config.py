@@ -2,7 +2,8 @@
 import pytest
 import yaml
 
-from hexapod_hormone.core.config import Config, field_specs, flatten_mapping, load_config, parse_schedule
+from hexapod_hormone.core.config import (Config, field_specs, flatten_mapping, load_config, parse_schedule,
+                                         write_params_file)
 from hexapod_hormone.core.paths import share_file
 
 
@@ -68,6 +69,26 @@ def test_a_ros2_param_dump_of_one_node_is_a_config_file(tmp_path):
     path.write_text('/cpg_L1:\n  ros__parameters:\n    control_period: 0.1\n    hormone:\n      mi_gain: 0.2\n'
                     '    leg: L1\n    start_type_description_service: true\n    use_sim_time: true\n')
     assert load_config(path) == Config().replace({'hormone.mi_gain': 0.2})
+
+
+def test_merged_file_keeps_each_override_in_the_section_of_its_key(tmp_path):
+    target = tmp_path / 'params.yaml'
+    write_params_file(share_file('config', 'hexapod.yaml'), target, {'gui': True, 'hormone.gamma': 0.001})
+    doc = yaml.safe_load(target.read_text())
+    assert list(doc) == ['/**', 'hexapod_sim'] and doc['hexapod_sim']['ros__parameters']['gui'] is True
+    assert doc['/**']['ros__parameters']['hormone']['gamma'] == 0.001
+    assert load_config(target) == Config().replace({'gui': True, 'hormone.gamma': 0.001})
+
+
+def test_merged_file_of_a_ros2_param_dump_gives_every_node_the_values(tmp_path):
+    """A dump's section names one node; launch.sh hands the merged file to all nine."""
+    dump = tmp_path / 'dump.yaml'
+    dump.write_text('/hormone_gland:\n  ros__parameters:\n    hormone:\n      gamma: 0.002\n    use_sim_time: true\n')
+    target = tmp_path / 'params.yaml'
+    write_params_file(dump, target, {'gui': True, 'mechanism': 'tripod'})
+    doc = yaml.safe_load(target.read_text())
+    assert list(doc) == ['/**'] and doc['/**']['ros__parameters']['use_sim_time'] is True
+    assert load_config(target) == Config().replace({'gui': True, 'mechanism': 'tripod', 'hormone.gamma': 0.002})
 
 
 def test_schedule_parses_into_times_and_canonical_leg_order():

@@ -319,19 +319,33 @@ def parse_value(key, text):
 
 def write_params_file(source, target, overrides):
     """Copy the parameters file ``source`` to ``target`` with ``overrides`` set where each key lives
-    (its node section if it has one there, else ``/**``); the result is validated first."""
+    (its node section if it has one there, else ``/**``); the result is validated first.
+
+    A file without a ``/**`` section (a ``ros2 param dump`` of one node) holds values for its own
+    nodes only, so then the whole merged config is written under ``/**``, for every node, with
+    ``use_sim_time: true`` (every node of the graph follows the simulator's ``/clock``).
+    """
     doc = yaml.safe_load(Path(source).read_text())
     config = load_config(source, overrides)  # refuses bad keys and values before anything is written
+    if '/**' not in doc:
+        shared = {'use_sim_time': True}
+        for key, value in config.to_flat().items():
+            _set_nested(shared, key, value)
+        doc = {'/**': {'ros__parameters': shared}}
     for key in overrides:
         section = next((node for node, body in doc.items()
                         if key in flatten_mapping(body['ros__parameters'] or {})), '/**')
-        node = doc[section]['ros__parameters']
-        *parents, leaf = key.split('.')
-        for name in parents:
-            node = node.setdefault(name, {})
-        node[leaf] = config.to_flat()[key]
+        _set_nested(doc[section]['ros__parameters'], key, config.to_flat()[key])
     Path(target).write_text(yaml.safe_dump(doc, sort_keys=False))
     return config
+
+
+def _set_nested(mapping, key, value):
+    """``mapping['a']['b'] = value`` for the dotted ``key`` 'a.b' (creating the levels)."""
+    *parents, leaf = key.split('.')
+    for name in parents:
+        mapping = mapping.setdefault(name, {})
+    mapping[leaf] = value
 
 
 def main(argv=None):
