@@ -28,22 +28,30 @@ mechanism=iahm duration=60 damage="30:R2,L3" seed="" timing=lockstep gui=false
 config="" out="" record="" sets=()
 while [ $# -gt 0 ]; do
   case "$1" in
-    --mechanism) mechanism="$2"; shift 2 ;;
-    --duration) duration="$2"; shift 2 ;;
-    --damage) damage="$2"; shift 2 ;;
-    --seed) seed="$2"; shift 2 ;;
-    --timing) timing="$2"; shift 2 ;;
-    --gui) gui=true; shift ;;
-    --domain-id) export ROS_DOMAIN_ID="$2"; shift 2 ;;
-    --config) config="$2"; shift 2 ;;
-    --out) out="$2"; shift 2 ;;
-    --record) record="$2"; shift 2 ;;
-    --set) sets+=("$2"); shift 2 ;;
+    --gui) gui=true; shift; continue ;;
     -h|--help) usage; exit 0 ;;
+    --mechanism|--duration|--damage|--seed|--timing|--domain-id|--config|--out|--record|--set)
+      [ $# -ge 2 ] || { echo "launch.sh: option $1 needs a value" >&2; usage >&2; exit 2; } ;;
     *) echo "launch.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
   esac
+  case "$1" in
+    --mechanism) mechanism="$2" ;;
+    --duration) duration="$2" ;;
+    --damage) damage="$2" ;;
+    --seed) seed="$2" ;;
+    --timing) timing="$2" ;;
+    --domain-id) export ROS_DOMAIN_ID="$2" ;;
+    --config) config="$2" ;;
+    --out) out="$2" ;;
+    --record) record="$2" ;;
+    --set) sets+=("$2") ;;
+  esac
+  shift 2
 done
-case "$duration" in ''|*[!0-9.]*) echo "launch.sh: --duration must be a number of seconds, got '$duration'" >&2; exit 2 ;; esac
+if ! [[ "$duration" =~ ^([0-9]+[.]?[0-9]*|[.][0-9]+)$ ]]; then
+  echo "launch.sh: --duration must be a number of seconds (0 = until Ctrl-C), got '$duration'" >&2; exit 2
+fi
+[[ "$duration" =~ ^0*[.]?0*$ ]] && duration=0
 [ "$damage" = none ] && damage=""
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 
@@ -72,8 +80,12 @@ command_of() {  # command_of EXE: sets the array cmd to the command that runs EX
 }
 
 out="${out:-$PWD/runs/$(date +%Y%m%d-%H%M%S)-$mechanism}"
-mkdir -p "$out/logs"
 record="${record:-$out/record.csv}"
+if [ -e "$record" ]; then
+  echo "launch.sh: $record exists and a record is never overwritten: choose another --out or --record" >&2; exit 2
+fi
+{ mkdir -p "$(dirname "$record")" && mkdir -p "$out/logs"; } \
+  || { echo "launch.sh: cannot create $(dirname "$record") or $out" >&2; exit 2; }
 params="$out/params.yaml"
 args=(--write "$params" --set "mechanism=$mechanism" --set "timing=$timing" --set "gui=$gui"
       --set "damage.schedule=$damage")
@@ -149,8 +161,15 @@ while [ "$stopping" = 0 ] && alive "$recorder"; do
   done
   sleep 0.2 || true  # a Ctrl-C reaches sleep too
 done
+if [ "$stopping" = 0 ] && ! alive "$recorder"; then   # the recorder ended the run, or died
+  wait "$recorder" 2>/dev/null && rc=0 || rc=$?
+  [ "$rc" = 0 ] || { echo "launch.sh: recorder exited ($rc)" >&2; status=1; }
+fi
 [ "$stopping" = 0 ] && stop_all
-"$python" -m hexapod_hormone.experiments.summary "$record" "$out/summary.png" \
-  || echo "launch.sh: could not draw the summary" >&2
-echo "launch.sh: record $record ($(($(wc -l < "$record") - 1)) steps), summary $out/summary.png"
+steps=$(( $( { [ -f "$record" ] && wc -l < "$record"; } || echo 1) - 1 ))
+summary="$out/summary.png"
+if [ "$steps" -le 0 ] || ! "$python" -m hexapod_hormone.experiments.summary "$record" "$summary"; then
+  echo "launch.sh: could not draw the summary" >&2; summary="none"
+fi
+echo "launch.sh: record $record ($(( steps > 0 ? steps : 0 )) steps), summary $summary"
 exit "$status"

@@ -66,6 +66,31 @@ def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tm
     assert (tmp_path / 'run' / 'summary.png').stat().st_size > 10_000
 
 
+@pytest.mark.parametrize('args,message', [
+    (['--mechanism'], 'option --mechanism needs a value'),
+    (['--duration', '.'], "--duration must be a number of seconds (0 = until Ctrl-C), got '.'"),
+    (['--duration', '1.2.3'], "got '1.2.3'"),
+    (['--bogus'], 'unknown option --bogus'),
+    (['--mechanism', 'walk'], "mechanism: 'walk' is not one of ahm, iahm, tripod"),
+    (['--record', '/proc/no/record.csv'], 'cannot create'),
+])
+def test_bad_launch_arguments_are_refused_with_exit_2_before_anything_starts(tmp_path, args, message):
+    result = subprocess.run([str(ROOT / 'scripts' / 'launch.sh'), '--out', str(tmp_path / 'run'), *args],
+                            env=ros_env(new_domain()), capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and message in result.stderr, result.stdout + result.stderr
+    assert not (tmp_path / 'run').exists() and 'Traceback' not in result.stderr
+
+
+def test_an_existing_record_is_never_overwritten(tmp_path):
+    (tmp_path / 'run').mkdir()
+    (tmp_path / 'run' / 'record.csv').write_text('kept\n')
+    result = subprocess.run([str(ROOT / 'scripts' / 'launch.sh'), '--out', str(tmp_path / 'run')],
+                            env=ros_env(new_domain()), capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and 'exists and a record is never overwritten' in result.stderr
+    assert [p.name for p in (tmp_path / 'run').iterdir()] == ['record.csv']
+    assert (tmp_path / 'run' / 'record.csv').read_text() == 'kept\n'
+
+
 def test_lockstep_graph_run_equals_the_in_process_run(tmp_path):
     duration = 20.0
     # non-default values in every section: a node that ignored its key would diverge from the runner
