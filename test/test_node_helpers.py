@@ -1,6 +1,7 @@
 """The nodes' pure helpers and the parameter layer, in one process (no subprocesses, no DDS peers)."""
 import math
 import types
+from collections import deque
 
 import numpy as np
 import pytest
@@ -40,6 +41,13 @@ def test_stamp_is_exact_integer_nanoseconds(step, period, sec, nanosec):
 def test_recorder_puts_a_scheduled_enabled_change_on_its_step(leg, enabled, clock_row, lockstep, row):
     recorder = types.SimpleNamespace(lockstep=lockstep, schedule=[(10, {'R2'}), (20, set())])
     assert Recorder._scheduled_row(recorder, leg, enabled, clock_row) == row
+
+
+def test_recorder_status_real_time_factor_is_over_the_last_5_s_and_starts_over_at_a_reset():
+    recorder = types.SimpleNamespace(rates=deque())
+    rtf = [Recorder._real_time_factor(recorder, wall, t) for wall, t in
+           [(100.0, 0.0), (101.0, 10.0), (103.0, 20.0), (106.5, 55.0), (107.0, 1.0), (108.0, 9.0)]]
+    assert rtf == [0.0, 10.0, 20.0 / 3, 35.0 / 3.5, 0.0, 8.0]   # at 106.5 the window starts at 103
 
 
 def test_parse_command_accepts_a_well_formed_command():

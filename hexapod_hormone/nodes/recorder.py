@@ -36,6 +36,7 @@ from .params import ConfigParameters
 HORMONE = (('concentration', ifc.CONCENTRATION), ('stimulus', ifc.STIMULUS), ('binding', ifc.BINDING))
 PER_LEG = (('frequency_input', Float64), ('foot_contact', Float64), ('receptor', Bool))
 MAX_LAG = 50   # rows of odometry ahead of another topic before falling back to latest values
+RTF_WINDOW_S = 5.0   # the status line's real-time factor is measured over this much wall time
 
 
 class Recorder(Node):
@@ -60,8 +61,8 @@ class Recorder(Node):
         self.enabled = [True] * len(LEGS)
         self.changes = deque()          # (first row, leg index, enabled)
         self.written = 0
-        self.started = time.monotonic()
         self.last_status = 0.0
+        self.rates = deque()            # (wall s, sim s) of the status lines of the last RTF_WINDOW_S
         self.done = False
         self.create_subscription(Odometry, ifc.ODOM, lambda m: self._on_sample('odom', self._state(m)),
                                  ifc.OBSERVER)
@@ -135,12 +136,23 @@ class Recorder(Node):
             self._status(t, position, rpy)
 
     def _status(self, t, position, rpy):
-        rtf = t / max(time.monotonic() - self.started, 1e-9)
+        rtf = self._real_time_factor(time.monotonic(), t)
         disabled = ','.join(leg for leg, on in zip(LEGS, self.enabled) if not on) or 'none'
         sys.stderr.write(f'\rt {t:7.1f} s  RTF {rtf:5.1f}  x {position[0]:+6.2f} m  heading '
                          f'{math.degrees(rpy[2]):+7.1f} deg  H_C {self.latest["concentration"]:.3f}  '
                          f'disabled {disabled:<12}')
         sys.stderr.flush()
+
+    def _real_time_factor(self, wall, t):
+        """Sim s per wall s over the last RTF_WINDOW_S of rows (0 until two rows; a reset, where
+        sim time goes back, starts over)."""
+        if self.rates and t < self.rates[-1][1]:
+            self.rates.clear()
+        self.rates.append((wall, t))
+        while wall - self.rates[0][0] > RTF_WINDOW_S:
+            self.rates.popleft()
+        span = wall - self.rates[0][0]
+        return (t - self.rates[0][1]) / span if span > 0 else 0.0
 
     def destroy_node(self):
         if not self.done:
