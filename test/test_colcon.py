@@ -88,6 +88,7 @@ def test_installed_executables_start_nodes_with_remaps_and_parameters(install, t
     ('sim_node', ['-p', 'sim.substeps:=0'], 'sim.substeps'),
     ('hormone_node', ['-p', 'hormone.decay_convention:=linear'], "not one of clearance, retention"),
     ('damage_injector', ['-p', 'damage.schedule:=soon'], 'damage.schedule'),
+    ('hormone_node', ['-p', 'hormone.gama:=0.1'], 'unknown parameter(s) hormone.gama'),
 ])
 def test_installed_executable_refuses_bad_parameters_with_exit_code_2(install, exe, args, message):
     proc = start(install, exe, '--ros-args', *args, domain=new_domain())

@@ -1,5 +1,6 @@
 """The nodes' pure helpers and the parameter layer, in one process (no subprocesses, no DDS peers)."""
 import math
+import re
 import types
 from collections import deque
 
@@ -119,6 +120,27 @@ def test_overrides_build_the_config_and_bad_overrides_refuse_to_start(context):
         with pytest.raises(StartupError, match=bad.name):
             ConfigParameters(node, ('hormone.',))
         node.destroy_node()
+
+
+@pytest.mark.parametrize('name,message', [
+    ('hormone.gama', 'hormone.gama (did you mean hormone.gamma?)'),
+    ('mechansim', 'mechansim (did you mean mechanism?)'),
+    ('sim.gravity', 'sim.gravity: not keys'),
+])
+def test_a_name_like_a_config_key_that_is_none_refuses_to_start(context, name, message):
+    node = make_node(context, 'params_typo', overrides=[Parameter(name, value=0.1), Parameter('mechanism', value='ahm')])
+    with pytest.raises(StartupError, match=re.escape(f'unknown parameter(s) {message}')):
+        ConfigParameters(node, ('hormone.',))
+    node.destroy_node()
+
+
+def test_ros_node_parameters_and_other_packages_names_pass(context):
+    node = make_node(context, 'params_ros', overrides=[Parameter('use_sim_time', value=True),
+                                                       Parameter('qos_overrides./clock.publisher.depth', value=5),
+                                                       Parameter('leg', value='L1'), Parameter('gui', value=True),
+                                                       Parameter('camera_fps', value=30)])
+    assert ConfigParameters(node, ('hormone.',)).config.hormone.gamma == 0.0005   # other nodes' keys are fine
+    node.destroy_node()
 
 
 def test_runtime_set_is_validated_through_the_config_and_applied_only_when_valid(context):

@@ -1,13 +1,16 @@
 """ROS parameters declared from the one Config (descriptions, ranges, choices) and validated.
 
-A node declares the config keys it uses; values come from ``--params-file`` / ``-p`` overrides.
+A node declares the config keys it uses; values come from ``--params-file`` / ``-p`` overrides,
+and a given name that looks like a config key but is none (a typo) stops the node with the reason.
 Start-up values and every later ``ros2 param set`` are validated by building a new Config: an
 invalid value is refused with the config's reason and never applied. Keys the node cannot change
 while running are read-only, and so, in effect, is rclpy's own ``use_sim_time``.
 """
+import difflib
+
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 
-from ..core.config import Config, field_specs
+from ..core.config import ROS_NODE_KEYS, Config, field_specs
 
 
 # Switching a running node to the wall clock would move the step it stamps or restarts from.
@@ -31,6 +34,23 @@ def _descriptor(key, spec, writable):
     return descriptor
 
 
+def unknown_overrides(names):
+    """Parameter names given at start that look like config keys but are none (a key of one of the
+    config's sections, or close to a key): typos, which rclpy would silently ignore. Other names
+    (``use_sim_time``, ``qos_overrides.*``, another package's) are left alone. Returns
+    ``{name: closest key or None}``."""
+    specs = field_specs()
+    sections = {key.split('.')[0] for key in specs if '.' in key}
+    unknown = {}
+    for name in sorted(names):
+        if name in specs or name in ROS_NODE_KEYS:
+            continue
+        close = difflib.get_close_matches(name, specs, n=1, cutoff=0.8)
+        if close or name.split('.')[0] in sections:
+            unknown[name] = close[0] if close else None
+    return unknown
+
+
 def select_keys(prefixes):
     """Config keys equal to or below any of ``prefixes`` (``'hormone.'`` or ``'mechanism'``)."""
     return [k for k in field_specs() if any(k == p or (p.endswith('.') and k.startswith(p)) for p in prefixes)]
@@ -44,6 +64,10 @@ class ConfigParameters:
 
     def __init__(self, node, prefixes, writable=(), on_change=None):
         self.node, self.on_change = node, on_change
+        unknown = unknown_overrides(getattr(node, '_parameter_overrides', {}))  # (rclpy keeps them there)
+        if unknown:
+            names = ', '.join(name + (f' (did you mean {key}?)' if key else '') for name, key in unknown.items())
+            raise StartupError(f'unknown parameter(s) {names}: not keys of the package config (config/hexapod.yaml)')
         self.keys = select_keys(prefixes)
         specs = field_specs()
         values = {}
