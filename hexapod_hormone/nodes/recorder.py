@@ -51,7 +51,7 @@ class Recorder(Node):
         self.schedule = [(round(t / self.dt), set(legs)) for t, legs in schedule]   # (step, disabled legs)
         self.duration = duration
         self.file = open(path, 'w', newline='')
-        self.writer = csv.writer(self.file)
+        self.writer = csv.writer(self.file, lineterminator='\n')   # as the runner's CSV (csv's default is CRLF)
         self.writer.writerow(COLUMNS)
         self.file.flush()
         self.keys = ['odom', *(name for name, _ in HORMONE),
