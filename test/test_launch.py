@@ -129,6 +129,33 @@ def test_realtime_mode_follows_the_wall_clock(tmp_path):
     assert record['H_C'].max() > 0.05 and np.ptp(record['x']) > 0.01  # the gland and CPGs took part
 
 
+def test_the_held_step_of_a_scheduled_damage_repeats_its_clock_for_an_injector_that_joins_late(tmp_path):
+    """/clock is volatile: an injector whose subscription matched after the simulator published the
+    scheduled step (here t = 0) learns the step from the /clock the simulator repeats while it holds."""
+    domain = new_domain()
+    params = str(ROOT / 'config' / 'hexapod.yaml')
+    commands = [['sim_node'], ['hormone_node'], *[['cpg_node', '-p', f'leg:={leg}'] for leg in LEGS]]
+    logs = [tmp_path / f'{i}.log' for i in range(len(commands))]
+    procs = [subprocess.Popen([str(EXECUTABLES / c[0]), '--ros-args', '--params-file', params,
+                               '-p', 'damage.schedule:=0:R2', *c[1:]], env=ros_env(domain),
+                              stdout=open(log, 'w'), stderr=subprocess.STDOUT) for c, log in zip(commands, logs)]
+    probe = Probe(domain)
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    clock = probe.collect(Clock, '/clock', qos)
+    try:
+        assert probe.spin_until(lambda: clock, timeout=60), logs[0].read_text()
+        probe.spin_until(lambda: False, timeout=0.5)
+        late = probe.collect(Clock, '/clock', qos)              # joins 0.5 s into the 2 s hold
+        assert probe.spin_until(lambda: late, timeout=1.0), logs[0].read_text()
+        assert {(c.clock.sec, c.clock.nanosec) for c in clock + late} == {(0, 0)}
+        assert 'not applied' not in logs[0].read_text()
+    finally:
+        probe.close()
+        for p in procs:
+            p.send_signal(signal.SIGINT)
+        assert [p.wait(timeout=10) for p in procs] == [0] * len(procs)
+
+
 def test_scheduled_damage_without_an_injector_holds_two_seconds_then_goes_on(tmp_path):
     """The simulator and the gland hold the scheduled step for the injector's enabled samples; with
     no injector running each gives up after 2 s (on the wall clock: sim time stands still)."""

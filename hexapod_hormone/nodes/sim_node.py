@@ -210,6 +210,7 @@ class SimNode(Node):
         if not (self.lockstep and self.accepting):
             return
         if self.damage.holding:
+            self._publish_clock(self.obs.step)  # an injector that joined after this step's /clock acts on it
             self._end_damage_hold()
             return
         waited = time.monotonic() - self.waiting_since
