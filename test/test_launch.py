@@ -73,6 +73,7 @@ def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tm
     (['--bogus'], 'unknown option --bogus'),
     (['--mechanism', 'walk'], "mechanism: 'walk' is not one of ahm, iahm, tripod"),
     (['--record', '/proc/no/record.csv'], 'cannot create'),
+    (['--duration', '5', '--damage', '2:R2;7.5:'], 'damage at t = 7.5 s comes after the end of the run (--duration 5)'),
 ])
 def test_bad_launch_arguments_are_refused_with_exit_2_before_anything_starts(tmp_path, args, message):
     result = subprocess.run([str(ROOT / 'scripts' / 'launch.sh'), '--out', str(tmp_path / 'run'), *args],
