@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 
 from hexapod_hormone.core.config import CpgConfig
-from hexapod_hormone.core.cpg import LegCpg, So2Oscillator, lifted_posture, stance_posture
+from hexapod_hormone.core.config import Config
+from hexapod_hormone.core.controller import Controller
+from hexapod_hormone.core.cpg import LegCpg, So2Oscillator, ctr_premotor, lifted_posture, stance_posture
 from hexapod_hormone.core.legs import LEGS, joint_limits_deg
 
 # MODEL.md §2 check values (b = 0): period in control steps.
@@ -80,6 +82,24 @@ def test_every_mapping_stays_inside_the_joint_limits(leg):
         angles, _ = run_leg(leg, 0.19, steps=800, config=CpgConfig(mapping=mapping))
         for column, (lo, hi) in enumerate(joint_limits_deg(leg)):
             assert lo <= angles[:, column].min() and angles[:, column].max() <= hi
+
+
+@pytest.mark.parametrize('leg', ['L1', 'R2'])
+@pytest.mark.parametrize('mapping', ['amosii', 'teaching'])
+def test_ctr_premotor_inverts_the_ctr_mapping(leg, mapping):
+    cpg = LegCpg(leg, CpgConfig(mapping=mapping))
+    for _ in range(300):
+        angles = cpg.step(0.1)
+        command = cpg.premotor[1] if mapping == 'amosii' else 0.2 * cpg.oscillator.o[0] + 0.5
+        assert ctr_premotor(angles[1], mapping) == pytest.approx(command, abs=1e-12)
+
+
+def test_the_gland_gets_the_ctr_premotor_commands_not_the_angles():
+    """MODEL.md §4: the stimulus correlates the contact with the CTr pre-motor command."""
+    controller = Controller(Config())
+    out = controller.step(np.zeros(6))
+    assert controller._last_ctr == pytest.approx([leg.cpg.premotor[1] for leg in controller.legs], abs=1e-12)
+    assert np.all(out.targets[:, 1] > 0.7)    # the angles (45..75 deg) the sim gets stay angles
 
 
 def o1_trace(leg, mi=0.1, steps=300):

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .cpg import LegCpg
+from .cpg import LegCpg, ctr_premotor
 from .hormone import HormoneGland
 from .legs import LEGS
 from .receptors import Receptor
@@ -86,7 +86,7 @@ class Controller:
         receptors = np.array([leg.bound for leg in self.legs])
         out = ControlOutput(self.step_count, targets, concentration, self.gland.stimulus, self.gland.binding,
                             np.array([leg.frequency_input for leg in self.legs]), receptors)
-        self._last_ctr = targets[:, 1].copy()
+        self._last_ctr = ctr_premotor(targets[:, 1], self.config.cpg.mapping)
         self._last_receptors = receptors
         self.step_count += 1
         return out

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from .legs import LEGS, LegType, check_leg, joint_limits_deg, leg_type, side_sign
+from .legs import CTR_LIMIT_DEG, LEGS, LegType, check_leg, joint_limits_deg, leg_type, side_sign
 
 # Inputs of the PSN/VRN (MODEL.md §3): I2 = 1 walks forward, I3 = I4 = -1.
 I0, I2, I3, I4 = 0.0, 1.0, -1.0, -1.0
@@ -133,6 +133,15 @@ def amosii_angles(kind, tc, ctr, fti):
     return (math.radians(_linear(tc, TC_PREMOTOR_SPAN, *TC_RANGE_DEG[kind])),
             math.radians(_linear(ctr, 1.0, *CTR_RANGE_DEG)),
             math.radians(_linear(fti, FTI_PREMOTOR_SPAN, *FTI_RANGE_DEG)))
+
+
+def ctr_premotor(angle, mapping):
+    """The CTr pre-motor command in [-1, 1] behind a CTr target ``angle`` (rad, float or array):
+    the inverse of the CTr motor mapping (``amosii``: :func:`amosii_angles`; ``teaching``: the
+    servo command of :func:`teaching_angles`). The gland correlates the foot contact with it
+    (MODEL.md §4), so its zero-padded window starts at pre-motor 0, mid-range."""
+    lo, hi = CTR_RANGE_DEG if mapping == 'amosii' else (-CTR_LIMIT_DEG, CTR_LIMIT_DEG)
+    return 2.0 * (np.degrees(angle) - lo) / (hi - lo) - 1.0
 
 
 def teaching_angles(leg, o):

@@ -45,10 +45,13 @@ class HormoneGland:
     """The gland of one robot.
 
     Each :meth:`update` takes the foot contacts measured while the previous commands were applied,
-    those commands' CTr targets, and the receptors that were bound during that step, and returns
-    the new concentration H_C(t). The stimulus pairs each leg's contact with the CTr command that
-    produced it over the last ``window`` steps (zero-padded at start). The CTr *target angle* is used;
-    it is an affine function of the CTr pre-motor output, so |r| is the same.
+    those commands' CTr pre-motor values (``cpg.ctr_premotor`` of the targets), and the receptors
+    that were bound during that step, and returns the new concentration H_C(t). The stimulus pairs
+    each leg's contact with the CTr pre-motor command that produced it over the last ``window``
+    steps, zero-padded at start (MODEL.md §4). Correlating the target angle instead would give the
+    same |r| once the window is full but not before: a padded 0 rad is pre-motor -4, far outside
+    the -1..1 range, while pre-motor 0 is mid-range, so the start-up H_C (which sets the first MI
+    each receptor holds) would differ.
     """
 
     def __init__(self, config, mechanism):

@@ -14,6 +14,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
+from ..core.cpg import ctr_premotor
 from ..core.hormone import HormoneGland
 from ..core.legs import LEGS
 from . import interface as ifc
@@ -31,7 +32,8 @@ class HormoneNode(Node):
 
     def __init__(self):
         super().__init__(ifc.GLAND_NODE)
-        self.params = ConfigParameters(self, ('mechanism', 'timing', 'control_period', 'hormone.', 'damage.schedule'),
+        self.params = ConfigParameters(self, ('mechanism', 'timing', 'control_period', 'hormone.', 'damage.schedule',
+                                              'cpg.mapping'),
                                        writable=LIVE_KEYS, on_change=self._on_config)
         config = self.params.config
         self.gland = HormoneGland(config.hormone, config.mechanism)
@@ -85,10 +87,11 @@ class HormoneNode(Node):
 
     def _on_command(self, i, leg, msg):
         try:
-            self.ctr[i] = ifc.parse_command(leg, msg)[1]
+            angle = ifc.parse_command(leg, msg)[1]
         except ValueError as exc:
             self.get_logger().warn(f'ignored malformed joint_command of {leg}: {exc}')
             return
+        self.ctr[i] = ctr_premotor(angle, self.params.config.cpg.mapping)   # as core.controller does
         self.fresh_command.add(i)
         self.commanded = True
         self._maybe_update()
