@@ -105,6 +105,6 @@ def test_installed_launch_script_runs_the_installed_graph(install, tmp_path):
     assert result.returncode == 0, result.stdout + result.stderr
     (run,) = (tmp_path / 'runs').iterdir()
     lines = (run / 'record.csv').read_text().splitlines()
-    assert len(lines) == 1 + 21 and lines[-1].startswith('2.0,')
+    assert len(lines) == 1 + 20 and lines[-1].startswith('1.9,')   # t < 2 s, as the runner
     assert (run / 'summary.png').is_file()
     assert f'executables from {install}/hexapod_hormone/lib/hexapod_hormone' in result.stdout

@@ -126,7 +126,7 @@ def test_realtime_mode_follows_the_wall_clock(tmp_path):
     ticks, p50 = int(late[1]), float(late[2])
     assert ticks >= 35 and abs(p50) < 20.0  # 10 Hz on the wall clock; lock-step would not tick at all
     record = load_record(tmp_path / 'run' / 'record.csv')
-    assert len(record['t']) == 41
+    assert len(record['t']) == 40
     assert record['H_C'].max() > 0.05 and np.ptp(record['x']) > 0.01  # the gland and CPGs took part
 
 

@@ -174,7 +174,7 @@ def test_the_described_nodes_run_a_recorded_ahm_run_with_its_damage_to_the_end(l
     assert not any('Traceback' in out for out in outputs.values()), outputs
     assert b'\r' not in record.read_bytes()                     # line ends as in the runner's CSV
     rows = list(csv.DictReader(record.open()))
-    assert [round(float(r['t']), 6) for r in rows] == [round(0.1 * k, 6) for k in range(31)]
-    assert [r['enabled_R2'] for r in rows] == ['1.0'] * 10 + ['0.0'] * 21   # from its step, as in-process
+    assert [round(float(r['t']), 6) for r in rows] == [round(0.1 * k, 6) for k in range(30)]
+    assert [r['enabled_R2'] for r in rows] == ['1.0'] * 10 + ['0.0'] * 20   # from its step, as in-process
     assert {r['H_R'] for r in rows} == {'0.0'}                  # AHM: no receptor binds the hormone
     assert float(rows[-1]['H_C']) > 0

@@ -118,20 +118,22 @@ class Recorder(Node):
             self._write()
 
     def _write(self):
+        (t, position, rpy), v = self.latest['odom'], self.latest
+        if self.duration is not None and t >= self.duration - 1e-9:   # rows t < duration, as the runner's CSV
+            self.done = True
+            self._status(t, position, rpy)
+            return
         while self.changes and self.changes[0][0] <= self.written:
             _, i, enabled = self.changes.popleft()
             self.enabled[i] = enabled
         self.written += 1
-        (t, position, rpy), v = self.latest['odom'], self.latest
         per_leg = {name: [v[f'{name}_{leg}'] for leg in LEGS] for name, _ in PER_LEG}
         self.writer.writerow(make_row(t, position, rpy, v['concentration'], v['stimulus'], v['binding'],
                                       per_leg['frequency_input'], per_leg['foot_contact'], per_leg['receptor'],
                                       self.enabled))
         self.file.flush()
-        if self.duration is not None and t >= self.duration - 1e-9:
-            self.done = True
         now = time.monotonic()
-        if now - self.last_status >= 0.5 or self.done:
+        if now - self.last_status >= 0.5:
             self.last_status = now
             self._status(t, position, rpy)
 
@@ -165,7 +167,8 @@ class Recorder(Node):
 def main(args=None):
     parser = argparse.ArgumentParser(description='Record a hexapod_hormone graph run to CSV.')
     parser.add_argument('--out', required=True, help='CSV file to write')
-    parser.add_argument('--duration', type=float, default=None, help='stop at this sim time (s)')
+    parser.add_argument('--duration', type=float, default=None,
+                        help="end at this sim time (s): the rows t < duration, as in the runner's CSV")
     argv = rclpy.utilities.remove_ros_args(args if args is not None else sys.argv)[1:]
     options = parser.parse_args(argv)
     if options.duration is not None and not options.duration > 0:
