@@ -7,7 +7,7 @@ import pytest
 from hexapod_hormone.core.config import CpgConfig
 from hexapod_hormone.core.config import Config
 from hexapod_hormone.core.controller import Controller
-from hexapod_hormone.core.cpg import LegCpg, So2Oscillator, ctr_premotor, lifted_posture, stance_posture
+from hexapod_hormone.core.cpg import LegCpg, Pcpg, So2Oscillator, ctr_premotor, lifted_posture, stance_posture
 from hexapod_hormone.core.legs import LEGS, joint_limits_deg
 
 # MODEL.md §2 check values (b = 0): period in control steps.
@@ -100,6 +100,22 @@ def test_the_gland_gets_the_ctr_premotor_commands_not_the_angles():
     out = controller.step(np.zeros(6))
     assert controller._last_ctr == pytest.approx([leg.cpg.premotor[1] for leg in controller.legs], abs=1e-12)
     assert np.all(out.targets[:, 1] > 0.7)    # the angles (45..75 deg) the sim gets stay angles
+
+
+def test_pcpg_remembers_only_completed_phases_and_starts_from_the_nominal_lengths():
+    """MODEL.md §3: the down phase the PCPG starts in is cut short by the initial state; a left
+    leg's o1 = +1 ends it at step 1, and D_down must stay nominal (88), not become 1."""
+    config = CpgConfig()
+    pcpg = Pcpg(config)
+    lengths = []
+    for o1 in [1.0] * 5 + [0.0] * 10 + [1.0] * 2:
+        pcpg.step((o1, 0.0))
+        lengths.append((pcpg.length[+1][0], pcpg.length[-1][0]))
+    nominal = (config.pcpg_initial_up, config.pcpg_initial_down)
+    assert lengths[:5] == [nominal] * 5                          # the first (cut) down phase is not kept
+    assert lengths[5] == (5, config.pcpg_initial_down)           # a whole up phase: 5 steps
+    assert lengths[15] == (5, 10)                                # then a whole down phase: 10 steps
+    assert pcpg.length[+1][1] == config.pcpg_initial_up and pcpg.length[-1][1] == config.pcpg_initial_down
 
 
 def o1_trace(leg, mi=0.1, steps=300):
