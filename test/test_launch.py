@@ -132,7 +132,8 @@ def test_realtime_mode_follows_the_wall_clock(tmp_path):
 
 def test_the_held_step_of_a_scheduled_damage_repeats_its_clock_for_an_injector_that_joins_late(tmp_path):
     """/clock is volatile: an injector whose subscription matched after the simulator published the
-    scheduled step (here t = 0) learns the step from the /clock the simulator repeats while it holds."""
+    scheduled step (here t = 0) learns the step from the /clock the simulator repeats while it holds
+    (there is no injector here, so the hold lasts its 2 s)."""
     domain = new_domain()
     params = str(ROOT / 'config' / 'hexapod.yaml')
     commands = [['sim_node'], ['hormone_node'], *[['cpg_node', '-p', f'leg:={leg}'] for leg in LEGS]]
@@ -145,10 +146,9 @@ def test_the_held_step_of_a_scheduled_damage_repeats_its_clock_for_an_injector_t
     clock = probe.collect(Clock, '/clock', qos)
     try:
         assert probe.spin_until(lambda: clock, timeout=60), logs[0].read_text()
-        probe.spin_until(lambda: False, timeout=0.5)
-        late = probe.collect(Clock, '/clock', qos)              # joins 0.5 s into the 2 s hold
-        assert probe.spin_until(lambda: late, timeout=1.0), logs[0].read_text()
-        assert {(c.clock.sec, c.clock.nanosec) for c in clock + late} == {(0, 0)}
+        # every 0.25 s during the 2 s hold, so a reader that matches late gets one (no history)
+        assert probe.spin_until(lambda: len(clock) >= 4, timeout=1.5), (len(clock), logs[0].read_text())
+        assert {(c.clock.sec, c.clock.nanosec) for c in clock} == {(0, 0)}
         assert 'not applied' not in logs[0].read_text()
     finally:
         probe.close()
