@@ -132,24 +132,31 @@ def test_realtime_mode_follows_the_wall_clock(tmp_path):
 
 def test_the_held_step_of_a_scheduled_damage_repeats_its_clock_for_an_injector_that_joins_late(tmp_path):
     """/clock is volatile: an injector whose subscription matched after the simulator published the
-    scheduled step (here t = 0) learns the step from the /clock the simulator repeats while it holds
+    scheduled step (here t = 20 s) learns the step from the /clock the simulator repeats while it holds
     (there is no injector here, so the hold lasts its 2 s)."""
     domain = new_domain()
     params = str(ROOT / 'config' / 'hexapod.yaml')
     commands = [['sim_node'], ['hormone_node'], *[['cpg_node', '-p', f'leg:={leg}'] for leg in LEGS]]
     logs = [tmp_path / f'{i}.log' for i in range(len(commands))]
     procs = [subprocess.Popen([str(EXECUTABLES / c[0]), '--ros-args', '--params-file', params,
-                               '-p', 'damage.schedule:=0:R2', *c[1:]], env=ros_env(domain),
+                               '-p', 'damage.schedule:=20:R2', *c[1:]], env=ros_env(domain),
                               stdout=open(log, 'w'), stderr=subprocess.STDOUT) for c, log in zip(commands, logs)]
     probe = Probe(domain)
-    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-    clock = probe.collect(Clock, '/clock', qos)
+    clock = []   # (arrival, sim time)
+
+    def on_clock(msg):
+        clock.append((time.monotonic(), msg.clock.sec + msg.clock.nanosec * 1e-9))
+    probe.node.create_subscription(Clock, '/clock', on_clock, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
     try:
-        assert probe.spin_until(lambda: clock, timeout=60), logs[0].read_text()
-        # every 0.25 s during the 2 s hold, so a reader that matches late gets one (no history)
-        assert probe.spin_until(lambda: len(clock) >= 4, timeout=1.5), (len(clock), logs[0].read_text())
-        assert {(c.clock.sec, c.clock.nanosec) for c in clock} == {(0, 0)}
-        assert 'not applied' not in logs[0].read_text()
+        # the hold ends after 2 s (no injector here) and the run goes on
+        assert probe.spin_until(lambda: clock and clock[-1][1] > 20.05, timeout=60), logs[0].read_text()
+        assert clock[0][1] < 20.0                    # this reader matched before the hold
+        held = [arrival for arrival, t in clock if t == 20.0]
+        held = [arrival for arrival in held if arrival <= held[0] + 2.0]   # the first 2 s of t = 20
+        # repeated every 0.25 s while the step is held; without, the 2 s hold is one gap between
+        # the /clock at its start and the one at its end
+        gaps = np.diff(held)
+        assert len(held) >= 3 and gaps.max() < 1.0, (len(held), gaps.round(2).tolist())
     finally:
         probe.close()
         for p in procs:
