@@ -130,17 +130,24 @@ def test_realtime_mode_follows_the_wall_clock(tmp_path):
     assert record['H_C'].max() > 0.05 and np.ptp(record['x']) > 0.01  # the gland and CPGs took part
 
 
+def chain_without_injector(folder, schedule):
+    """The sim, the gland and the six CPG nodes with ``damage.schedule`` and no damage injector:
+    (domain, their logs (sim first, gland second), their processes)."""
+    domain = new_domain()
+    params = str(ROOT / 'config' / 'hexapod.yaml')
+    commands = [['sim_node'], ['hormone_node'], *[['cpg_node', '-p', f'leg:={leg}'] for leg in LEGS]]
+    logs = [folder / f'{i}.log' for i in range(len(commands))]
+    procs = [subprocess.Popen([str(EXECUTABLES / c[0]), '--ros-args', '--params-file', params,
+                               '-p', f'damage.schedule:={schedule}', *c[1:]], env=ros_env(domain),
+                              stdout=open(log, 'w'), stderr=subprocess.STDOUT) for c, log in zip(commands, logs)]
+    return domain, logs, procs
+
+
 def test_the_held_step_of_a_scheduled_damage_repeats_its_clock_for_an_injector_that_joins_late(tmp_path):
     """/clock is volatile: an injector whose subscription matched after the simulator published the
     scheduled step (here t = 20 s) learns the step from the /clock the simulator repeats while it holds
     (there is no injector here, so the hold lasts its 2 s)."""
-    domain = new_domain()
-    params = str(ROOT / 'config' / 'hexapod.yaml')
-    commands = [['sim_node'], ['hormone_node'], *[['cpg_node', '-p', f'leg:={leg}'] for leg in LEGS]]
-    logs = [tmp_path / f'{i}.log' for i in range(len(commands))]
-    procs = [subprocess.Popen([str(EXECUTABLES / c[0]), '--ros-args', '--params-file', params,
-                               '-p', 'damage.schedule:=20:R2', *c[1:]], env=ros_env(domain),
-                              stdout=open(log, 'w'), stderr=subprocess.STDOUT) for c, log in zip(commands, logs)]
+    domain, logs, procs = chain_without_injector(tmp_path, '20:R2')
     probe = Probe(domain)
     clock = []   # (arrival, sim time)
 
@@ -167,13 +174,7 @@ def test_the_held_step_of_a_scheduled_damage_repeats_its_clock_for_an_injector_t
 def test_scheduled_damage_without_an_injector_holds_two_seconds_then_goes_on(tmp_path):
     """The simulator and the gland hold the scheduled step for the injector's enabled samples; with
     no injector running each gives up after 2 s (on the wall clock: sim time stands still)."""
-    domain = new_domain()
-    params = str(ROOT / 'config' / 'hexapod.yaml')
-    commands = [['sim_node'], ['hormone_node'], *[['cpg_node', '-p', f'leg:={leg}'] for leg in LEGS]]
-    logs = [tmp_path / f'{i}.log' for i in range(len(commands))]
-    procs = [subprocess.Popen([str(EXECUTABLES / c[0]), '--ros-args', '--params-file', params,
-                               '-p', 'damage.schedule:=1:R2', *c[1:]], env=ros_env(domain),
-                              stdout=open(log, 'w'), stderr=subprocess.STDOUT) for c, log in zip(commands, logs)]
+    domain, logs, procs = chain_without_injector(tmp_path, '1:R2')
     probe = Probe(domain)
     clock = probe.collect(Clock, '/clock', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
     gave_up = re.compile(r'\[(\d+\.\d+)\] \[(hexapod_sim|hormone_gland)\]: scheduled damage .* not applied by damage_injector')
