@@ -91,18 +91,9 @@ args=(--write "$params" --set "mechanism=$mechanism" --set "timing=$timing" --se
       --set "damage.schedule=$damage")
 [ -n "$config" ] && args+=(--config "$config")
 [ -n "$seed" ] && args+=(--set "seed=$seed")
+[ "$duration" != 0 ] && args+=(--duration "$duration")   # refuses damage after the end
 for s in "${sets[@]+"${sets[@]}"}"; do args+=(--set "$s"); done
 "$python" -m hexapod_hormone.core.config "${args[@]}" || { rmdir "$out/logs" "$out" 2>/dev/null; exit 2; }
-if [ "$duration" != 0 ] && ! "$python" - "$params" "$duration" <<'EOF'
-import sys
-from hexapod_hormone.core.config import load_config, parse_schedule
-late = [t for t, _ in parse_schedule(load_config(sys.argv[1]).damage.schedule) if t > float(sys.argv[2])]
-sys.exit(f'launch.sh: damage at t = {late[0]:g} s comes after the end of the run (--duration {sys.argv[2]})'
-         if late else 0)
-EOF
-then
-  rm -f "$params"; rmdir "$out/logs" "$out" 2>/dev/null; exit 2
-fi
 
 pids=() names=()
 start() {  # start NAME EXE ARGS...: a background process logging to logs/NAME.log

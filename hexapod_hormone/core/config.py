@@ -231,6 +231,11 @@ def parse_schedule(text):
     return entries
 
 
+def late_damage(schedule, duration):
+    """The time of the first ``damage.schedule`` entry after ``duration`` s (the end of a run), or None."""
+    return next((t for t, _ in parse_schedule(schedule) if t > duration), None)
+
+
 def from_flat(flat):
     """Build a validated :class:`Config` from dotted keys; unknown keys and bad values are refused."""
     specs = field_specs()
@@ -327,15 +332,16 @@ def write_params_file(source, target, overrides):
     """
     doc = yaml.safe_load(Path(source).read_text())
     config = load_config(source, overrides)  # refuses bad keys and values before anything is written
+    values = config.to_flat()
     if '/**' not in doc:
         shared = {'use_sim_time': True}
-        for key, value in config.to_flat().items():
+        for key, value in values.items():
             _set_nested(shared, key, value)
         doc = {'/**': {'ros__parameters': shared}}
     for key in overrides:
         section = next((node for node, body in doc.items()
                         if key in flatten_mapping(body['ros__parameters'] or {})), '/**')
-        _set_nested(doc[section]['ros__parameters'], key, config.to_flat()[key])
+        _set_nested(doc[section]['ros__parameters'], key, values[key])
     Path(target).write_text(yaml.safe_dump(doc, sort_keys=False))
     return config
 
@@ -357,6 +363,8 @@ def main(argv=None):
     parser.add_argument('--config', default=None, help='parameters file (default: the shipped one)')
     parser.add_argument('--write', default=None, help='write the merged parameters file here')
     parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE')
+    parser.add_argument('--duration', type=float, default=None,
+                        help='refuse damage scheduled after this run length (s)')
     options = parser.parse_args(argv)
     try:
         overrides = {}
@@ -366,6 +374,11 @@ def main(argv=None):
                 raise ValueError(f'--set {item!r} is not KEY=VALUE')
             overrides[key] = parse_value(key, text)
         source = options.config or default_config_path()
+        if options.duration is not None:
+            late = late_damage(load_config(source, overrides).damage.schedule, options.duration)
+            if late is not None:
+                raise ValueError(f'damage at t = {late:g} s comes after the end of the run '
+                                 f'(--duration {options.duration:g})')
         if options.write:
             write_params_file(source, options.write, overrides)
         else:
