@@ -18,7 +18,7 @@ from hexapod_hormone.nodes.damage_hold import DamageHold
 from hexapod_hormone.nodes.entry import parameter_argument
 from hexapod_hormone.nodes.params import ConfigParameters, StartupError, select_keys
 from hexapod_hormone.nodes.interface import parse_command, stamp
-from hexapod_hormone.nodes.recorder import Recorder
+from hexapod_hormone.nodes.recorder import MAX_LAG, Recorder
 from hexapod_hormone.nodes.sim_node import body_twist
 
 
@@ -49,6 +49,25 @@ def test_recorder_status_real_time_factor_is_over_the_last_5_s_and_starts_over_a
     rtf = [Recorder._real_time_factor(recorder, wall, t) for wall, t in
            [(100.0, 0.0), (101.0, 10.0), (103.0, 20.0), (106.5, 55.0), (107.0, 1.0), (108.0, 9.0)]]
     assert rtf == [0.0, 10.0, 20.0 / 3, 35.0 / 3.5, 0.0, 8.0]   # at 106.5 the window starts at 103
+
+
+@pytest.mark.parametrize('lockstep,odom_rows,silent_rows,written,warned', [
+    (True, MAX_LAG + 1, 0, 0, True),          # lock-step waits for the silent topic, and says which
+    (True, MAX_LAG, 0, 0, False),             # ... quietly while the lag is short
+    (True, MAX_LAG + 1, MAX_LAG + 1, MAX_LAG + 1, False),   # every sample there: every row written
+    (False, MAX_LAG + 1, 0, 1, False),        # real time falls back to the latest values instead
+])
+def test_recorder_names_a_silent_topic_that_holds_lockstep_rows(lockstep, odom_rows, silent_rows, written, warned):
+    warnings, rows = [], []
+    logger = types.SimpleNamespace(warn=lambda message, **_: warnings.append(message))
+    recorder = types.SimpleNamespace(lockstep=lockstep, done=False, latest={}, get_logger=lambda: logger,
+                                     queues={'odom': deque(range(odom_rows)),
+                                             'concentration': deque([0.1] * odom_rows),
+                                             'receptor_L3': deque([1.0] * silent_rows)})
+    recorder._write = lambda: rows.append(recorder.latest['odom'])
+    Recorder._drain(recorder)
+    assert len(rows) == written
+    assert len(warnings) == warned and all('receptor_L3' in w and 'concentration' not in w for w in warnings)
 
 
 def test_parse_command_accepts_a_well_formed_command():

@@ -116,6 +116,11 @@ class Recorder(Node):
                 if queue:
                     self.latest[key] = queue.popleft()
             self._write()
+        if self.lockstep and len(odom) > MAX_LAG:
+            silent = [key for key, queue in self.queues.items() if not queue]
+            self.get_logger().warn(f'{len(odom)} rows wait for samples of {", ".join(silent)} (no publisher '
+                                   'matched yet?); they are written once those arrive or when the recorder stops',
+                                   throttle_duration_sec=5.0)
 
     def _write(self):
         (t, position, rpy), v = self.latest['odom'], self.latest
