@@ -4,13 +4,16 @@
                                      [--all-durations 5,10] [--all-mechanisms ahm,iahm] [--jobs N]
                                      [--from-results results]
 
-1. Overhead. One world on one physics client; the run is cut into chunks that alternate (A B A B):
+1. Overhead. One world on one physics client; the run is cut into chunks that alternate (A R B A R B):
    A = raw physics, the controller's targets set as motor commands untimed, then only the
-   ``stepSimulation`` calls of one control step timed; B = one full closed-loop step (controller:
-   CPGs + receptors + gland; ``World.step``: commands, physics, contact and power readout,
-   observation; and the CSV row of the recording). Same robot, same gait, same simulated time,
-   so B/A is what the closed loop adds to bare physics (target <= 1.15). Printed as the ratio of
-   the totals and as the median over the adjacent A/B chunk pairs.
+   ``stepSimulation`` calls of one control step timed; R = the same plus, after every physics
+   step, the two readouts the model needs (``getContactPoints`` for the foot contact averaged
+   over the control step, MODEL.md §4; ``getJointStates`` for the joint power of the cost of
+   transport), timed; B = one full closed-loop step (controller: CPGs + receptors + gland;
+   ``World.step``: commands, physics, contact and power readout, observation; and the CSV row of
+   the recording). Same robot, same gait, same simulated time, so B/A is what the closed loop adds
+   to bare physics (target <= 1.15) and R/A the part of it that the readouts alone take. Printed
+   as the ratio of the totals and as the median over the adjacent chunk pairs.
 2. Wall time of ``all`` (the paper's 40 runs: walk 10 + damage 5 + 5 per mechanism, ahm and iahm)
    on ``--jobs`` processes at two short durations D1, D2 s per run, extrapolated along the line
    through them to 300 s per run (so the fixed per-run start-up is not scaled; labelled as an
@@ -38,44 +41,55 @@ from hexapod_hormone.experiments.scenarios import NOISE, build_runs  # noqa: E40
 FULL_DURATION = 300.0
 
 
+def _physics_chunk(loop, steps, readouts):
+    """Seconds of ``steps`` control steps of bare physics (A), or of physics and the per-physics-step
+    readouts (R), under the controller's targets (set untimed)."""
+    world = loop.world
+    cid, robot, index, plane = world.client, world.robot, world._joint_index, world.plane
+    forces = world.max_force.tolist()
+    elapsed = 0.0
+    for _ in range(steps):
+        out = loop.controller.step(loop.observation.contacts, loop.enabled)
+        command = [float(a) for a in out.targets.ravel()] + [0.0]
+        p.setJointMotorControlArray(robot, index, p.POSITION_CONTROL, targetPositions=command,
+                                    forces=forces, physicsClientId=cid)
+        t0 = time.perf_counter()
+        for _ in range(world.config.sim.substeps):
+            p.stepSimulation(physicsClientId=cid)
+            if readouts:
+                p.getContactPoints(robot, plane, physicsClientId=cid)
+                p.getJointStates(robot, index, physicsClientId=cid)
+        elapsed += time.perf_counter() - t0
+        loop.observation = world.observe()                      # untimed: keep the loop going
+    return elapsed
+
+
 def overhead(mechanism, seconds, chunk):
-    """(raw ms, closed-loop ms) per simulated second, interleaved A/B on one world, and the B/A
-    ratio of every adjacent pair of chunks."""
+    """(raw, raw + readouts, closed-loop) ms per simulated second, interleaved A/R/B on one world,
+    and the B/A and R/A ratios of every adjacent triple of chunks."""
     config = load_config(overrides={**NOISE, 'mechanism': mechanism})
     loop = ClosedLoop(config)
-    world = loop.world
-    cid, robot, index = world.client, world.robot, world._joint_index
-    forces = world.max_force.tolist()
-    substeps = config.sim.substeps
-    recording = Recording(config.control_period, world.mass)
+    recording = Recording(config.control_period, loop.world.mass)
     per_chunk = max(1, round(chunk / config.control_period))
     chunks = max(1, round(seconds / config.control_period / per_chunk))
-    raw = closed = 0.0
-    pairs = []
+    raw = readout = closed = 0.0
+    ratios = []
     try:
         for _ in range(chunks):
-            raw_before, closed_before = raw, closed
-            for _ in range(per_chunk):                                  # A: bare physics
-                out = loop.controller.step(loop.observation.contacts, loop.enabled)
-                command = [float(a) for a in out.targets.ravel()] + [0.0]
-                p.setJointMotorControlArray(robot, index, p.POSITION_CONTROL, targetPositions=command,
-                                            forces=forces, physicsClientId=cid)
-                t0 = time.perf_counter()
-                for _ in range(substeps):
-                    p.stepSimulation(physicsClientId=cid)
-                raw += time.perf_counter() - t0
-                loop.observation = world.observe()                      # untimed: keep the loop going
+            a = _physics_chunk(loop, per_chunk, readouts=False)
+            r = _physics_chunk(loop, per_chunk, readouts=True)
+            t0 = time.perf_counter()
             for _ in range(per_chunk):                                  # B: full closed-loop step
-                t0 = time.perf_counter()
                 obs, out, enabled = loop.step()
                 recording.rows.append(record_row(obs, out, enabled))
                 recording.power.append(loop.observation.power)
-                closed += time.perf_counter() - t0
-            pairs.append((closed - closed_before) / (raw - raw_before))
+            b = time.perf_counter() - t0
+            raw, readout, closed = raw + a, readout + r, closed + b
+            ratios.append((b / a, r / a))
     finally:
         loop.close()
-    simulated = chunks * per_chunk * config.control_period
-    return 1000 * raw / simulated, 1000 * closed / simulated, np.array(pairs), config
+    ms = 1000 / (chunks * per_chunk * config.control_period)
+    return raw * ms, readout * ms, closed * ms, np.array(ratios), config
 
 
 def all_wall_time(duration, mechanisms, jobs):
@@ -101,15 +115,17 @@ def main(argv=None):
     parser.add_argument('--from-results', type=Path, default=None, help='a finished full run to sum up')
     args = parser.parse_args(argv)
 
-    raw_ms, closed_ms, pairs, config = overhead(args.mechanism, args.seconds, args.chunk)
+    raw_ms, readout_ms, closed_ms, ratios, config = overhead(args.mechanism, args.seconds, args.chunk)
     print(f'[1] {args.mechanism}, physics step {config.physics_dt * 1000:.3f} ms ({config.sim.substeps} substeps '
-          f'per 0.1 s control step), {args.seconds:g} s simulated per method, A/B chunks of {args.chunk:g} s')
+          f'per 0.1 s control step), {args.seconds:g} s simulated per method, A/R/B chunks of {args.chunk:g} s')
     print(f'    raw stepSimulation     {raw_ms:7.1f} ms per simulated s')
+    print(f'    + per-step readouts    {readout_ms:7.1f} ms per simulated s   (contacts and joint states only)')
     print(f'    closed loop + record   {closed_ms:7.1f} ms per simulated s')
     print(f'    ratio closed/raw       {closed_ms / raw_ms:7.3f}   (target <= 1.15; total B time / total A time)')
-    q1, median, q3 = np.percentile(pairs, [25, 50, 75])
-    print(f'    median of {pairs.size} A/B pairs {median:7.3f}   (quartiles {q1:.3f}-{q3:.3f}; a burst of load '
-          'on the host moves one pair, not the median)')
+    print(f'    ratio readouts/raw     {readout_ms / raw_ms:7.3f}   (the part of it the two readouts take)')
+    q1, median, q3 = np.percentile(ratios[:, 0], [25, 50, 75])
+    print(f'    median of {len(ratios)} A/B pairs {median:7.3f}   (quartiles {q1:.3f}-{q3:.3f}; a burst of load '
+          f'on the host moves one pair, not the median); R/A {np.median(ratios[:, 1]):.3f}')
     print(f'    => one {FULL_DURATION:g} s run: {closed_ms * FULL_DURATION / 1000:.1f} s of closed loop '
           f'({raw_ms * FULL_DURATION / 1000:.1f} s of it bare physics)')
 

@@ -5,7 +5,8 @@ Every per-step topic (odometry, foot contacts, H_C / H_G / H_R, each leg's MI an
 one sample per control step, so the recorder queues each topic and writes row k from the k-th
 sample of every queue: exact in lock-step however far the recorder lags or however late it matched
 a publisher (the writers keep 1000 samples of history). In real-time mode, where a topic can skip
-a step, rows are written from the latest values once the odometry is MAX_LAG rows ahead. An
+a step, rows are written from the latest values once the odometry is MAX_LAG rows ahead; in
+lock-step the rows wait, and a warning names the topics they wait for. An
 ``enabled`` change applies from the row of the recorder's sim time when it arrives (a service call
 lands on the step the simulator was in). In lock-step, a change that ``damage.schedule`` makes
 lands on its scheduled row: the simulator holds that step until the change is applied, but the
