@@ -4,6 +4,8 @@ Paper equations: (1) AHM  H_C(t) = beta*H_C(t-1) + alpha*H_G(t);
 (2) iAHM  H_C(t) = beta*H_C(t-1) + alpha*H_G(t) - H_R(t);  (3) H_R(t) = sum_i gamma_i*Receptor_i(t);
 (4) MI = 0.17*H_C(t) + 0.02. Readings chosen where the paper is silent are config options.
 """
+import math
+
 import numpy as np
 
 from .legs import NUM_LEGS
@@ -22,12 +24,10 @@ def abs_pearson(window):
     each j < k; 0 where a variance is 0. One centring and one reduction serve both halves."""
     k = window.shape[1] // 2
     d = window - window.mean(axis=0)
-    ss = np.einsum('ij,ij->j', d, d)
-    sxx, syy = ss[:k], ss[k:]
-    sxy = np.einsum('ij,ij->j', d[:, :k], d[:, k:])
-    flat = (sxx <= FLAT_VARIANCE) | (syy <= FLAT_VARIANCE)
-    r = np.abs(sxy) / np.sqrt(np.where(flat, 1.0, sxx * syy))
-    return np.where(flat, 0.0, np.minimum(r, 1.0))
+    ss = np.einsum('ij,ij->j', d, d).tolist()
+    sxy = np.einsum('ij,ij->j', d[:, :k], d[:, k:]).tolist()
+    return np.array([0.0 if sxx <= FLAT_VARIANCE or syy <= FLAT_VARIANCE else min(abs(xy) / math.sqrt(sxx * syy), 1.0)
+                     for sxx, syy, xy in zip(ss[:k], ss[k:], sxy)])
 
 
 def concentration_step(previous, stimulus, bound, config, binding_on=True):

@@ -58,7 +58,8 @@ class ClosedLoop:
 
     @property
     def enabled(self):
-        return np.array([leg not in self.world.disabled for leg in LEGS])
+        disabled = self.world.disabled
+        return np.array([leg not in disabled for leg in LEGS])
 
     def _apply_schedule(self, t):
         while self._next_event < len(self.schedule) and t >= self.schedule[self._next_event][0] - 1e-9:
