@@ -58,7 +58,7 @@ def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tm
     assert ('executables via ros2 run' in graph.output) == bool(env), graph.output
     record = load_record(tmp_path / 'run' / 'record.csv')
     t = record['t']
-    assert t[0] == 0.0 and t[-1] >= 3.0
+    assert t.size and t[0] == 0.0 and t[-1] >= 3.0, graph.output + graph.log('recorder')   # seen once in ~200: no row
     assert np.allclose(np.diff(t), 0.1)  # every step up to the last one, none missing
     disabled = t[record['enabled_R2'] == 0.0]  # the injector acts on /clock, a few steps after 2 s;
     # the recorder places the change by the odometry it has received (at most a step early)
