@@ -117,10 +117,11 @@ add_tree() {  # add_tree PID...: append the PIDs and their descendants to procs 
   return 0
 }
 stop_all() {  # SIGTERM everything, SIGKILL what is left after 4 s
+  # as a trap handler it can run in the middle of the monitoring loop: its variables must be its own
+  local pid i running procs=()
   stopping=1
   trap '' INT TERM  # ignored while stopping: bash must not die half-way and leave the nodes running
   # `ros2 run` starts the node as its child and may pass no SIGTERM on (ros2/ros2cli#895): signal both
-  procs=()
   add_tree "${pids[@]}"
   for pid in "${procs[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
   for ((i = 0; i < 40; i++)); do

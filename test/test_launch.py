@@ -66,6 +66,17 @@ def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tm
     assert (tmp_path / 'run' / 'summary.png').stat().st_size > 10_000
 
 
+def test_the_stop_handler_leaves_the_monitoring_loops_variables_alone():
+    """``stop_all`` is launch.sh's Ctrl-C / SIGTERM trap, so it can run in the middle of the loop that
+    watches the nodes, which iterates with ``i``. It once set ``i`` to its own counter, and launch.sh
+    died with "pids[$i]: unbound variable" and exit 1 (seen in 1 of about 100 stops)."""
+    text = (ROOT / 'scripts' / 'launch.sh').read_text()
+    functions = text[text.index('alive() {'):text.index("trap 'stop_all' INT TERM")]
+    script = f'set -euo pipefail\npids=(); i=3; pid=7\n{functions}stop_all\necho "$i $pid $stopping"\n'
+    result = subprocess.run(['bash', '-c', script], capture_output=True, text=True, timeout=30)
+    assert result.returncode == 0 and result.stdout.split() == ['3', '7', '1'], result.stderr
+
+
 @pytest.mark.parametrize('args,message', [
     (['--mechanism'], 'option --mechanism needs a value'),
     (['--duration', '.'], "--duration must be a number of seconds (0 = until Ctrl-C), got '.'"),
