@@ -51,23 +51,30 @@ def test_recorder_status_real_time_factor_is_over_the_last_5_s_and_starts_over_a
     assert rtf == [0.0, 10.0, 20.0 / 3, 35.0 / 3.5, 0.0, 8.0]   # at 106.5 the window starts at 103
 
 
-@pytest.mark.parametrize('lockstep,odom_rows,silent_rows,written,warned', [
-    (True, MAX_LAG + 1, 0, 0, True),          # lock-step waits for the silent topic, and says which
-    (True, MAX_LAG, 0, 0, False),             # ... quietly while the lag is short
-    (True, MAX_LAG + 1, MAX_LAG + 1, MAX_LAG + 1, False),   # every sample there: every row written
-    (False, MAX_LAG + 1, 0, 1, False),        # real time falls back to the latest values instead
+ALL_HEARD = set(range(6))
+
+
+@pytest.mark.parametrize('lockstep,odom_rows,silent_rows,heard,written,silent', [
+    (True, MAX_LAG + 1, 0, ALL_HEARD, 0, ['receptor_L3']),   # lock-step waits for the silent topic, says which
+    (True, MAX_LAG, 0, ALL_HEARD, 0, None),                  # ... quietly while the lag is short
+    (True, MAX_LAG + 1, MAX_LAG + 1, ALL_HEARD, MAX_LAG + 1, None),   # every sample there: every row written
+    (True, MAX_LAG + 1, MAX_LAG + 1, {0, 1, 2, 3, 4}, 0, ['enabled_R3']),   # ... but no enabled sample of R3
+    (True, 3, 3, set(), 0, None),                            # no injector heard yet: the rows wait for it
+    (False, MAX_LAG + 1, 0, set(), 1, None),                 # real time falls back to the latest values instead
 ])
-def test_recorder_names_a_silent_topic_that_holds_lockstep_rows(lockstep, odom_rows, silent_rows, written, warned):
+def test_recorder_names_a_silent_topic_that_holds_lockstep_rows(lockstep, odom_rows, silent_rows, heard, written,
+                                                                silent):
     warnings, rows = [], []
     logger = types.SimpleNamespace(warn=lambda message, **_: warnings.append(message))
-    recorder = types.SimpleNamespace(lockstep=lockstep, done=False, latest={}, get_logger=lambda: logger,
+    recorder = types.SimpleNamespace(lockstep=lockstep, done=False, latest={}, heard=heard, get_logger=lambda: logger,
                                      queues={'odom': deque(range(odom_rows)),
                                              'concentration': deque([0.1] * odom_rows),
                                              'receptor_L3': deque([1.0] * silent_rows)})
     recorder._write = lambda: rows.append(recorder.latest['odom'])
     Recorder._drain(recorder)
     assert len(rows) == written
-    assert len(warnings) == warned and all('receptor_L3' in w and 'concentration' not in w for w in warnings)
+    named = [re.findall(r'\b(?:receptor|concentration|enabled)_\w+', w) for w in warnings]
+    assert named == ([silent] if silent else [])
 
 
 def test_parse_command_accepts_a_well_formed_command():

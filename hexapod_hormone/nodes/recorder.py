@@ -6,7 +6,10 @@ one sample per control step, so the recorder queues each topic and writes row k 
 sample of every queue: exact in lock-step however far the recorder lags or however late it matched
 a publisher (the writers keep 1000 samples of history). In real-time mode, where a topic can skip
 a step, rows are written from the latest values once the odometry is MAX_LAG rows ahead; in
-lock-step the rows wait, and a warning names the topics they wait for. An
+lock-step the rows wait, and a warning names the topics they wait for. In lock-step the rows also
+wait for a first ``enabled`` sample of every leg (the damage injector publishes them, latched, when
+it starts): until the recorder has matched the injector it cannot know of a change (seen: a
+recorder that matched the injector only after the scheduled damage wrote every row enabled). An
 ``enabled`` change applies from the row of the recorder's sim time when it arrives (a service call
 lands on the step the simulator was in). In lock-step, a change that ``damage.schedule`` makes
 lands on its scheduled row: the simulator holds that step until the change is applied, but the
@@ -60,6 +63,7 @@ class Recorder(Node):
         self.queues = {key: deque() for key in self.keys}
         self.latest = {key: 0.0 for key in self.keys}
         self.enabled = [True] * len(LEGS)
+        self.heard = set()              # legs with an enabled sample
         self.changes = deque()          # (first row, leg index, enabled)
         self.written = 0
         self.last_status = 0.0
@@ -78,6 +82,8 @@ class Recorder(Node):
     def _on_enabled(self, i, enabled):
         row = round(self.get_clock().now().nanoseconds * 1e-9 / self.dt)
         self.changes.append((self._scheduled_row(LEGS[i], enabled, row), i, enabled))
+        self.heard.add(i)
+        self._drain()
 
     def _scheduled_row(self, leg, enabled, row):
         """The step of the schedule entry that made this change (lock-step, the newest entry due by
@@ -111,7 +117,8 @@ class Recorder(Node):
         """Write every row whose samples have all arrived (or, when lagging or flushing, the rows
         that have their odometry, with the latest values of the other topics)."""
         odom = self.queues['odom']
-        while odom and not self.done and (all(self.queues.values()) or flush
+        heard = len(self.heard) == len(LEGS) or not self.lockstep
+        while odom and not self.done and ((heard and all(self.queues.values())) or flush
                                           or (not self.lockstep and len(odom) > MAX_LAG)):
             for key, queue in self.queues.items():
                 if queue:
@@ -119,6 +126,7 @@ class Recorder(Node):
             self._write()
         if self.lockstep and len(odom) > MAX_LAG:
             silent = [key for key, queue in self.queues.items() if not queue]
+            silent += [f'enabled_{leg}' for i, leg in enumerate(LEGS) if i not in self.heard]
             self.get_logger().warn(f'{len(odom)} rows wait for samples of {", ".join(silent)} (no publisher '
                                    'matched yet?); they are written once those arrive or when the recorder stops',
                                    throttle_duration_sec=5.0)
