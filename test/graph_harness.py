@@ -86,8 +86,11 @@ class Graph:
         except subprocess.TimeoutExpired:
             alive = subprocess.run(['ps', '-o', 'pid,stat,etime,args', '-g', str(self.proc.pid)],
                                    capture_output=True, text=True).stdout
+            exited = self.proc.poll()     # launch.sh itself may be gone while its nodes hold the pipe open
             self.kill()
-            raise AssertionError(f'launch.sh still running after {timeout} s; its processes:\n{alive}') from None
+            self.output, _ = self.proc.communicate()
+            raise AssertionError(f'launch.sh (exit status {exited}) or its processes still running after '
+                                 f'{timeout} s:\n{alive}\noutput:\n{self.output}') from None
         return self.proc.returncode
 
     def kill(self):
