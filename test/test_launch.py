@@ -22,6 +22,16 @@ from hexapod_hormone.experiments.closed_loop import ClosedLoop
 from hexapod_hormone.experiments.summary import load_record
 
 
+def rows_with_r2_disabled(record):
+    """Complete rows of a record being written in which R2 is disabled."""
+    column = COLUMNS.index('enabled_R2')
+    try:
+        rows = record.read_text().splitlines()[1:-1]   # the last line may be half written
+    except FileNotFoundError:
+        return 0
+    return sum(1 for row in rows if row.split(',')[column] == '0.0')
+
+
 def process_alive(pid):
     try:
         with open(f'/proc/{pid}/stat') as f:
@@ -41,9 +51,13 @@ def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tm
     try:
         assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 3 and r2 and not r2[-1].data,
                                 timeout=60), graph.log('hexapod_sim')
-        time.sleep(0.5)  # let a few steps with R2 disabled be recorded
     finally:
         probe.close()
+    # let a few steps with R2 disabled be recorded: the recorder may match the injector a second or
+    # more after the simulator did (seen in the ros2 run cases), and its lock-step rows wait for it
+    deadline = time.monotonic() + 30
+    while rows_with_r2_disabled(tmp_path / 'run' / 'record.csv') < 5 and time.monotonic() < deadline:
+        time.sleep(0.1)
     children = graph.children()
     assert len(children) >= (20 if env else 10)  # sim, six CPGs, gland, injector, recorder (+ ros2 run each)
     start = time.monotonic()
@@ -62,7 +76,8 @@ def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tm
     assert np.allclose(np.diff(t), 0.1)  # every step up to the last one, none missing
     disabled = t[record['enabled_R2'] == 0.0]  # the injector acts on /clock, a few steps after 2 s;
     # the recorder places the change by the odometry it has received (at most a step early)
-    assert record['enabled_R2'][0] == 1.0 and disabled.size and disabled[0] >= 1.9 and disabled[-1] == t[-1]
+    assert record['enabled_R2'][0] == 1.0 and disabled.size and disabled[0] >= 1.9 and disabled[-1] == t[-1], \
+        graph.output
     assert (tmp_path / 'run' / 'summary.png').stat().st_size > 10_000
 
 

@@ -172,6 +172,11 @@ class Recorder(Node):
 
     def destroy_node(self):
         if not self.done:
+            unheard = [leg for i, leg in enumerate(LEGS) if i not in self.heard]
+            if self.lockstep and unheard and self.queues['odom']:
+                self.get_logger().warn(f'{len(self.queues["odom"])} rows written at the stop without an enabled '
+                                       f'sample of {", ".join(unheard)} (no damage injector matched): they record '
+                                       'those legs as enabled')
             self._drain(flush=True)
         self.file.close()
         sys.stderr.write('\n')
