@@ -114,8 +114,9 @@ class Recorder(Node):
         self._drain()
 
     def _drain(self, flush=False):
-        """Write every row whose samples have all arrived (or, when lagging or flushing, the rows
-        that have their odometry, with the latest values of the other topics)."""
+        """Write every row whose samples have all arrived, in lock-step once every leg's ``enabled``
+        has been heard too (or, when lagging in real time or flushing, the rows that have their
+        odometry, with the latest values of the other topics)."""
         odom = self.queues['odom']
         heard = len(self.heard) == len(LEGS) or not self.lockstep
         while odom and not self.done and ((heard and all(self.queues.values())) or flush
