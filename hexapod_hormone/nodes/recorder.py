@@ -43,6 +43,11 @@ MAX_LAG = 50   # rows of odometry ahead of another topic before falling back to 
 RTF_WINDOW_S = 5.0   # the status line's real-time factor is measured over this much wall time
 
 
+def unheard(heard):
+    """The legs (LEGS order) whose index is not in ``heard``."""
+    return [leg for i, leg in enumerate(LEGS) if i not in heard]
+
+
 class Recorder(Node):
     """Subscribes to the graph's outputs and writes one CSV row per control step."""
 
@@ -127,7 +132,7 @@ class Recorder(Node):
             self._write()
         if self.lockstep and len(odom) > MAX_LAG:
             silent = [key for key, queue in self.queues.items() if not queue]
-            silent += [f'enabled_{leg}' for i, leg in enumerate(LEGS) if i not in self.heard]
+            silent += [f'enabled_{leg}' for leg in unheard(self.heard)]
             self.get_logger().warn(f'{len(odom)} rows wait for samples of {", ".join(silent)} (no publisher '
                                    'matched yet?); they are written once those arrive or when the recorder stops',
                                    throttle_duration_sec=5.0)
@@ -173,10 +178,10 @@ class Recorder(Node):
 
     def destroy_node(self):
         if not self.done:
-            unheard = [leg for i, leg in enumerate(LEGS) if i not in self.heard]
-            if self.lockstep and unheard and self.queues['odom']:
+            legs = unheard(self.heard)
+            if self.lockstep and legs and self.queues['odom']:
                 self.get_logger().warn(f'{len(self.queues["odom"])} rows written at the stop without an enabled '
-                                       f'sample of {", ".join(unheard)} (no damage injector matched): they record '
+                                       f'sample of {", ".join(legs)} (no damage injector matched): they record '
                                        'those legs as enabled')
             self._drain(flush=True)
         self.file.close()
