@@ -3,7 +3,8 @@
 # with one parameters file, show a live status line, and write the run folder:
 #   params.yaml (the merged parameters), record.csv (the experiment runner's columns),
 #   summary.png (XY path, heading, H_C), logs/<node>.log.
-# Ctrl-C / SIGTERM (or the end of --duration) stops every process it started within 5 s.
+# Ctrl-C / SIGTERM / SIGHUP (or the end of --duration) stops every process it started within 5 s;
+# so does any other way this script ends (an error, another signal), though not a SIGKILL.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
@@ -120,7 +121,7 @@ stop_all() {  # SIGTERM everything, SIGKILL what is left after 4 s
   # as a trap handler it can run in the middle of the monitoring loop: its variables must be its own
   local pid i running procs=()
   stopping=1
-  trap '' INT TERM  # ignored while stopping: bash must not die half-way and leave the nodes running
+  trap '' INT TERM HUP  # ignored while stopping: bash must not die half-way and leave the nodes running
   # `ros2 run` starts the node as its child and may pass no SIGTERM on (ros2/ros2cli#895): signal both
   add_tree "${pids[@]}"
   for pid in "${procs[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
@@ -131,7 +132,13 @@ stop_all() {  # SIGTERM everything, SIGKILL what is left after 4 s
   for pid in "${procs[@]}"; do kill -KILL "$pid" 2>/dev/null || true; done
   wait 2>/dev/null || true
 }
-trap 'stop_all' INT TERM
+on_exit() {  # any other end of this script (an error, an untrapped signal) stops the nodes too
+  [ "$stopping" = 1 ] && return
+  echo "launch.sh: ended by an error or an unexpected signal; stopping every node" >&2
+  stop_all
+}
+trap 'stop_all' INT TERM HUP
+trap on_exit EXIT
 
 ros=(--ros-args --params-file "$params")
 echo "launch.sh: $mechanism, $timing, duration ${duration}s, damage '${damage:-none}', domain ${ROS_DOMAIN_ID:-0} -> $out"

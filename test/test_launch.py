@@ -40,8 +40,8 @@ def process_alive(pid):
         return False
 
 
-@pytest.mark.parametrize('how,runner', [('ctrl-c', 'exe'), ('sigterm', 'exe'), ('ctrl-c', 'ros2 run'),
-                                        ('sigterm', 'ros2 run')])
+@pytest.mark.parametrize('how,runner', [('ctrl-c', 'exe'), ('sigterm', 'exe'), ('sighup', 'exe'),
+                                        ('ctrl-c', 'ros2 run'), ('sigterm', 'ros2 run')])
 def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tmp_path, how, runner):
     env = fake_ros2(tmp_path / 'ros2') if runner == 'ros2 run' else None
     graph = Graph(tmp_path / 'run', '--duration', '0', '--damage', '2:R2', env=env)
@@ -64,8 +64,8 @@ def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tm
     if how == 'ctrl-c':  # a terminal sends SIGINT to the whole foreground process group
         os.killpg(graph.proc.pid, signal.SIGINT)
         code = graph.wait(timeout=10)
-    else:
-        code = graph.interrupt(signal.SIGTERM)
+    else:  # a supervisor's SIGTERM, or the SIGHUP of a closed terminal or a lost ssh session
+        code = graph.interrupt(signal.SIGTERM if how == 'sigterm' else signal.SIGHUP)
     assert time.monotonic() - start <= 5.0
     assert code == 0, graph.output
     assert not [pid for pid in children if process_alive(pid)]
@@ -79,6 +79,26 @@ def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tm
     assert record['enabled_R2'][0] == 1.0 and disabled.size and disabled[0] >= 1.9 and disabled[-1] == t[-1], \
         graph.output
     assert (tmp_path / 'run' / 'summary.png').stat().st_size > 10_000
+
+
+def test_any_other_end_of_launch_sh_still_stops_every_node_within_5_s(tmp_path):
+    """An untrapped signal (here SIGUSR1) ends bash as an error would (set -e, or the unbound
+    variable once seen): its EXIT trap must still stop the nodes, or they run on as orphans."""
+    graph = Graph(tmp_path / 'run', '--duration', '0', '--damage', 'none')
+    probe = Probe(graph.domain)
+    clock = probe.collect(Clock, '/clock', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    try:
+        assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 1, timeout=60), graph.log('hexapod_sim')
+    finally:
+        probe.close()
+    children = graph.children()
+    assert len(children) >= 10
+    start = time.monotonic()
+    code = graph.interrupt(signal.SIGUSR1)
+    assert time.monotonic() - start <= 5.0
+    assert code == -signal.SIGUSR1, graph.output
+    assert 'ended by an error or an unexpected signal; stopping every node' in graph.output
+    assert not [pid for pid in children if process_alive(pid)]
 
 
 def test_the_stop_handler_leaves_the_monitoring_loops_variables_alone():
