@@ -134,8 +134,9 @@ stop_all() {  # SIGTERM everything, SIGKILL what is left after 4 s
 }
 on_exit() {  # any other end of this script (an error, an untrapped signal) stops the nodes too
   [ "$stopping" = 1 ] && return
-  echo "launch.sh: ended by an error or an unexpected signal; stopping every node" >&2
+  trap '' PIPE  # its output may be a closed pipe (the caller is gone): a message must not end this
   stop_all
+  echo "launch.sh: ended by an error or an unexpected signal; stopped every node" >&2 || true
 }
 trap 'stop_all' INT TERM HUP
 trap on_exit EXIT

@@ -81,9 +81,12 @@ def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tm
     assert (tmp_path / 'run' / 'summary.png').stat().st_size > 10_000
 
 
-def test_any_other_end_of_launch_sh_still_stops_every_node_within_5_s(tmp_path):
-    """An untrapped signal (here SIGUSR1) ends bash as an error would (set -e, or the unbound
-    variable once seen): its EXIT trap must still stop the nodes, or they run on as orphans."""
+@pytest.mark.parametrize('how', ['SIGUSR1', 'closed output'])
+def test_any_other_end_of_launch_sh_still_stops_every_node_within_5_s(tmp_path, how):
+    """An untrapped signal (SIGUSR1) ends bash as an error would (set -e, or the unbound variable
+    once seen), and so does a write to its output once the reader is gone (SIGPIPE: a crashed
+    caller; the benchmark's once left nine nodes running). Its EXIT trap must still stop the nodes,
+    or they run on as orphans."""
     graph = Graph(tmp_path / 'run', '--duration', '0', '--damage', 'none')
     probe = Probe(graph.domain)
     clock = probe.collect(Clock, '/clock', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
@@ -94,10 +97,17 @@ def test_any_other_end_of_launch_sh_still_stops_every_node_within_5_s(tmp_path):
     children = graph.children()
     assert len(children) >= 10
     start = time.monotonic()
-    code = graph.interrupt(signal.SIGUSR1)
+    if how == 'SIGUSR1':
+        assert graph.interrupt(signal.SIGUSR1) == -signal.SIGUSR1, graph.output
+        assert 'ended by an error or an unexpected signal; stopped every node' in graph.output
+    else:
+        graph.proc.stdout.close()   # the recorder's status line goes there, and launch.sh's messages
+        while graph.proc.poll() is None and time.monotonic() - start < 10:
+            time.sleep(0.05)
+        assert graph.proc.returncode == -signal.SIGPIPE
+    while [pid for pid in children if process_alive(pid)] and time.monotonic() - start < 10:
+        time.sleep(0.05)
     assert time.monotonic() - start <= 5.0
-    assert code == -signal.SIGUSR1, graph.output
-    assert 'ended by an error or an unexpected signal; stopping every node' in graph.output
     assert not [pid for pid in children if process_alive(pid)]
 
 
