@@ -3,10 +3,11 @@
 - lock-step real-time factor of the nine nodes (sim, six CPGs, gland, damage injector) over
   --seconds of sim time (target >= 10, aim 20), from /clock samples that a probe takes only at the
   start, the end and a few times between (no standing extra reader); the same with
-  scripts/launch.sh's recorder attached (it subscribes to 28 topics), timed from the record file
-  between its first and last rows (the shutdown and summary PNG after them are printed apart);
-  and the in-process closed
-  loop over the same sim time (the graph's overhead as a ratio);
+  scripts/launch.sh's recorder attached (it subscribes to 28 topics), from two /clock samples
+  taken once the record has its first row and once it reaches 90 % of the run, with how far the
+  record then trailed /clock (a recorder that falls behind would make its rows' pace the wrong
+  measure) and the time from the last row to launch.sh's exit (stopping the nodes, the summary
+  PNG); and the in-process closed loop over the same sim time (the graph's overhead as a ratio);
 - real-time mode tick lateness p50 / p99 (target p99 <= 5 ms), from the sim node's own log;
 - total resident memory (RSS) of the graph's processes (target <= 1.5 GB).
 
@@ -37,7 +38,7 @@ def rss_mb(pids):
         try:
             with open(f'/proc/{pid}/status') as f:
                 total += next(int(line.split()[1]) for line in f if line.startswith('VmRSS:'))
-        except (FileNotFoundError, StopIteration):
+        except (OSError, StopIteration):   # the process ended meanwhile
             pass
     return total / 1024
 
@@ -55,26 +56,35 @@ def sim_seconds(record):
 
 
 def graph_run(out, seconds, timing):
-    """Run a graph for ``seconds`` of sim time. Returns (wall s per sim s between the first and the
-    last recorded row, s from the last row to launch.sh's exit, peak RSS MB, the graph): the run
-    itself, apart from the shutdown and the summary PNG that follow it."""
+    """Run launch.sh's graph for ``seconds`` of sim time. Returns (real-time factor between the
+    /clock samples taken once the record has its first row and once it reaches 90 % of the run,
+    s the record trailed /clock at the second, s from the last row to launch.sh's exit, peak RSS
+    MB, the graph)."""
     graph = Graph(out, '--duration', str(seconds), '--damage', 'none', '--timing', timing,
                   domain=int(os.environ.get('ROS_DOMAIN_ID', '0')) + (7 if timing == 'lockstep' else 8))
-    record, peak, first, last, polls = out / 'record.csv', 0.0, None, None, 0
-    while graph.proc.poll() is None:
-        now, t = time.monotonic(), sim_seconds(record)
-        if t > 0 and first is None:
-            first = (now, t)
-        if first is not None and t > (last or first)[1]:
-            last = (now, t)
-        if polls % 5 == 0:
-            peak = max(peak, rss_mb(graph.children()))
-        polls += 1
-        time.sleep(0.05)
+    record, peak, polls, first, last, last_row = out / 'record.csv', 0.0, 0, None, None, (0.0, None)
+    probe = Probe(graph.domain)
+    try:
+        while graph.proc.poll() is None:
+            t = sim_seconds(record)
+            if t > last_row[0]:
+                last_row = (t, time.monotonic())
+            if t > 0 and first is None:
+                first = clock_sample(probe)
+            elif first is not None and last is None and t >= 0.9 * seconds:
+                last = clock_sample(probe)
+                lag = last[1] - sim_seconds(record)
+            if polls % 5 == 0:
+                peak = max(peak, rss_mb(graph.children()))
+            polls += 1
+            time.sleep(0.05)
+    finally:
+        probe.close()
     graph.wait(timeout=30)
     if last is None:
-        raise RuntimeError(f'{timing} graph recorded no progress; see {out}/logs')
-    return (last[0] - first[0]) / (last[1] - first[1]), time.monotonic() - last[0], peak, graph
+        raise RuntimeError(f'{timing} graph: no /clock sample near the end of the record; see {out}/logs')
+    rtf = (last[1] - first[1]) / (last[0] - first[0])
+    return rtf, lag, time.monotonic() - last_row[1], peak, graph
 
 
 def clock_sample(probe, after=0.0, timeout=120.0):
@@ -132,18 +142,19 @@ def main():
     domain = int(os.environ.get('ROS_DOMAIN_ID', '0')) + 5
     with tempfile.TemporaryDirectory() as tmp:
         nine_rtf, nine_rss = nine_nodes(options.seconds, domain)
-        wall_per_sim, tail, peak, _ = graph_run(Path(tmp) / 'lockstep', options.seconds, 'lockstep')
+        graph_rtf, lag, tail, peak, _ = graph_run(Path(tmp) / 'lockstep', options.seconds, 'lockstep')
         loop = ClosedLoop(load_config())
         start = time.perf_counter()
         loop.run(options.seconds)
         in_process = (time.perf_counter() - start) / options.seconds
         loop.close()
-        _, _, rt_peak, rt_graph = graph_run(Path(tmp) / 'realtime', options.realtime_seconds, 'realtime')
+        _, _, _, rt_peak, rt_graph = graph_run(Path(tmp) / 'realtime', options.realtime_seconds, 'realtime')
         late = re.search(r'tick lateness over (\d+) ticks: p50 ([\d.]+) ms, p99 ([\d.]+) ms, max ([\d.]+) ms',
                          rt_graph.log('hexapod_sim'))
     print(f'lock-step, nine nodes:      {options.seconds:.0f} s sim, RTF {nine_rtf:.1f} (target >= 10, aim 20)')
-    print(f'lock-step, launch.sh graph: RTF {1 / wall_per_sim:.1f} (nine nodes + recorder, first to last recorded '
-          f'row; then {tail:.1f} s to stop the nodes and draw the summary)')
+    print(f'lock-step, launch.sh graph: RTF {graph_rtf:.1f} (nine nodes + recorder, /clock from the first recorded row '
+          f'to 90 %; the record then trailed /clock by {lag:.1f} s; {tail:.1f} s from the last row to the end: '
+          'stopping the nodes, drawing the summary)')
     print(f'in-process loop:            RTF {1 / in_process:.1f}; nine-node graph / in-process wall time = '
           f'{(1 / nine_rtf) / in_process:.2f}')
     if late:
