@@ -77,6 +77,17 @@ def test_recorder_names_a_silent_topic_that_holds_lockstep_rows(lockstep, odom_r
     assert named == ([silent] if silent else [])
 
 
+def test_a_recorder_past_its_duration_takes_no_more_samples():
+    """Once done, samples are dropped at once: a recorder that had fallen behind (started with `nice`, in a trial) kept
+    queueing the graph's samples and warning that rows wait, and its spin loop, busy with them,
+    did not get back to ``done`` for minutes, so the run did not end."""
+    recorder = types.SimpleNamespace(done=True, queues={'odom': deque()})
+    recorder._drain = lambda: pytest.fail('a done recorder drained')
+    for _ in range(MAX_LAG + 1):
+        Recorder._on_sample(recorder, 'odom', (60.0, (0, 0, 0), (0, 0, 0)))
+    assert not recorder.queues['odom']
+
+
 def test_parse_command_accepts_a_well_formed_command():
     msg = JointState(name=list(joint_names('R2')), position=[0.1, 0.8, -2.1])
     assert parse_command('R2', msg).tolist() == [0.1, 0.8, -2.1]

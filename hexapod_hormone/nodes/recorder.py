@@ -115,6 +115,8 @@ class Recorder(Node):
         return t, (p.x, p.y, p.z), quaternion_to_rpy((q.x, q.y, q.z, q.w))
 
     def _on_sample(self, key, value):
+        if self.done:   # past --duration: take nothing more, so that a backlog drains at once and
+            return      # the spin loop, which looks at ``done`` between slices, ends the run
         self.queues[key].append(value)
         self._drain()
 
