@@ -78,9 +78,9 @@ def test_recorder_names_a_silent_topic_that_holds_lockstep_rows(lockstep, odom_r
 
 
 def test_a_recorder_past_its_duration_takes_no_more_samples():
-    """Once done, samples are dropped at once: a recorder that had fallen behind (started with `nice`, in a trial) kept
-    queueing the graph's samples and warning that rows wait, and its spin loop, busy with them,
-    did not get back to ``done`` for minutes, so the run did not end."""
+    """Once done, samples are dropped at once. A recorder that had fallen behind (started with
+    ``nice``, in a trial) kept queueing the graph's samples and warning that rows wait, and its spin
+    loop, busy with them, did not get back to ``done`` for minutes, so the run did not end."""
     recorder = types.SimpleNamespace(done=True, queues={'odom': deque()})
     recorder._drain = lambda: pytest.fail('a done recorder drained')
     for _ in range(MAX_LAG + 1):
