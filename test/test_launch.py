@@ -1,5 +1,5 @@
-"""scripts/launch.sh end to end: clean stop on Ctrl-C / SIGTERM, and the lock-step graph run
-equals the in-process closed loop."""
+"""scripts/launch.sh end to end: clean stop on Ctrl-C / SIGTERM / SIGHUP, no orphan node on any
+other end of the script, and the lock-step graph run equals the in-process closed loop."""
 import os
 import re
 import signal
