@@ -32,6 +32,13 @@ def rows_with_r2_disabled(record):
     return sum(1 for row in rows if row.split(',')[column] == '0.0')
 
 
+def wait_until(predicate, timeout):
+    """Poll ``predicate`` every 50 ms until it holds or ``timeout`` s have passed."""
+    deadline = time.monotonic() + timeout
+    while not predicate() and time.monotonic() < deadline:
+        time.sleep(0.05)
+
+
 def process_alive(pid):
     try:
         with open(f'/proc/{pid}/stat') as f:
@@ -55,9 +62,7 @@ def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tm
         probe.close()
     # let a few steps with R2 disabled be recorded: the recorder may match the injector a second or
     # more after the simulator did (seen in the ros2 run cases), and its lock-step rows wait for it
-    deadline = time.monotonic() + 30
-    while rows_with_r2_disabled(tmp_path / 'run' / 'record.csv') < 5 and time.monotonic() < deadline:
-        time.sleep(0.1)
+    wait_until(lambda: rows_with_r2_disabled(tmp_path / 'run' / 'record.csv') >= 5, timeout=30)
     children = graph.children()
     assert len(children) >= (20 if env else 10)  # sim, six CPGs, gland, injector, recorder (+ ros2 run each)
     start = time.monotonic()
@@ -102,11 +107,9 @@ def test_any_other_end_of_launch_sh_still_stops_every_node_within_5_s(tmp_path, 
         assert 'ended by an error or an unexpected signal; stopped every node' in graph.output
     else:
         graph.proc.stdout.close()   # the recorder's status line goes there, and launch.sh's messages
-        while graph.proc.poll() is None and time.monotonic() - start < 10:
-            time.sleep(0.05)
+        wait_until(lambda: graph.proc.poll() is not None, timeout=10)
         assert graph.proc.returncode == -signal.SIGPIPE
-    while [pid for pid in children if process_alive(pid)] and time.monotonic() - start < 10:
-        time.sleep(0.05)
+    wait_until(lambda: not any(process_alive(pid) for pid in children), timeout=10)
     assert time.monotonic() - start <= 5.0
     assert not [pid for pid in children if process_alive(pid)]
 
