@@ -132,7 +132,7 @@ class Recorder(Node):
                 if queue:
                     self.latest[key] = queue.popleft()
             self._write()
-        if self.lockstep and len(odom) > MAX_LAG:
+        if self.lockstep and not self.done and len(odom) > MAX_LAG:
             silent = [key for key, queue in self.queues.items() if not queue]
             silent += [f'enabled_{leg}' for leg in unheard(self.heard)]
             self.get_logger().warn(f'{len(odom)} rows wait for samples of {", ".join(silent)} (no publisher '
