@@ -74,7 +74,7 @@ def graph_run(out, seconds, timing):
             elif first is not None and last is None and t >= 0.9 * seconds:
                 last = clock_sample(probe)
                 lag = last[1] - sim_seconds(record)
-            if polls % 5 == 0:
+            if polls % 20 == 0:   # once a second: pgrep forks (5 ms of CPU), the graph is what is timed
                 peak = max(peak, rss_mb(graph.children()))
             polls += 1
             time.sleep(0.05)

@@ -104,7 +104,16 @@ start() {  # start NAME EXE ARGS...: a background process logging to logs/NAME.l
   pids+=($!) names+=("$name")
 }
 alive() {  # alive PID: running (a child that died stays a zombie until reaped: kill -0 still succeeds)
-  case "$(ps -o stat= -p "$1" 2>/dev/null)" in ''|Z*) return 1 ;; *) return 0 ;; esac
+  # read from /proc without a fork where there is one: the loop below checks 11 processes five times
+  # a second, and a `ps` per check took 5 ms of CPU, a quarter of a core in all on a 2-core host
+  local s
+  if [ -r "/proc/$$/stat" ]; then
+    { read -r s < "/proc/$1/stat"; } 2>/dev/null || return 1
+    s="${s##*) }"  # the state follows "(comm) ", and comm itself may hold ") "
+    [ "${s%% *}" != Z ]
+  else
+    case "$(ps -o stat= -p "$1" 2>/dev/null)" in ''|Z*) return 1 ;; *) return 0 ;; esac
+  fi
 }
 stopping=0
 add_tree() {  # add_tree PID...: append the PIDs and their descendants to procs (read from /proc)

@@ -2,6 +2,7 @@
 other end of the script, and the lock-step graph run equals the in-process closed loop."""
 import os
 import re
+import shutil
 import signal
 import subprocess
 import time
@@ -123,6 +124,37 @@ def test_the_stop_handler_leaves_the_monitoring_loops_variables_alone():
     script = f'set -euo pipefail\npids=(); i=3; pid=7\n{functions}stop_all\necho "$i $pid $stopping"\n'
     result = subprocess.run(['bash', '-c', script], capture_output=True, text=True, timeout=30)
     assert result.returncode == 0 and result.stdout.split() == ['3', '7', '1'], result.stderr
+
+
+def launch_function(name):
+    """The text of one of launch.sh's shell functions (from ``name() {`` to the closing brace)."""
+    text = (ROOT / 'scripts' / 'launch.sh').read_text()
+    start = text.index(f'{name}() {{')
+    return text[start:text.index('\n}\n', start) + 3]
+
+
+def test_alive_tells_a_running_process_from_a_zombie_and_a_gone_one(tmp_path):
+    """launch.sh's ``alive`` reads /proc/PID/stat with shell builtins only (PATH is empty here: with a
+    ``ps`` per call the monitoring loop took a quarter of a core); a process whose name holds ") Z "
+    must not fool its parsing, and a zombie (dead, not yet reaped) is not alive."""
+    odd = tmp_path / 'x) Z y'
+    odd.write_bytes(open(shutil.which('sleep'), 'rb').read())
+    odd.chmod(0o755)
+    running = subprocess.Popen([str(odd), '30'])
+    zombie = subprocess.Popen(['sleep', '30'])
+    gone = subprocess.Popen(['true'])
+    gone.wait()
+    try:
+        zombie.kill()
+        wait_until(lambda: open(f'/proc/{zombie.pid}/stat').read().rsplit(') ', 1)[1][0] == 'Z', timeout=5)
+        script = (f'set -euo pipefail\nPATH=/nonexistent\n{launch_function("alive")}'
+                  f'for pid in {running.pid} {zombie.pid} {gone.pid}; do alive $pid && echo 1 || echo 0; done\n')
+        result = subprocess.run(['bash', '-c', script], capture_output=True, text=True, timeout=30)
+        assert result.stdout.split() == ['1', '0', '0'], result.stderr
+    finally:
+        running.kill()
+        running.wait()
+        zombie.wait()
 
 
 @pytest.mark.parametrize('args,message', [
