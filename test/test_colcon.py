@@ -89,8 +89,10 @@ def test_installed_executables_start_nodes_with_remaps_and_parameters(install, t
     ('hormone_node', ['-p', 'hormone.decay_convention:=linear'], "not one of clearance, retention"),
     ('damage_injector', ['-p', 'damage.schedule:=soon'], 'damage.schedule'),
     ('hormone_node', ['-p', 'hormone.gama:=0.1'], 'unknown parameter(s) hormone.gama'),
+    ('sim_node', ['-p', 'gui:=true'], 'the PyBullet window needs an X display and DISPLAY is not set'),
 ])
-def test_installed_executable_refuses_bad_parameters_with_exit_code_2(install, exe, args, message):
+def test_installed_executable_refuses_bad_parameters_with_exit_code_2(install, exe, args, message, monkeypatch):
+    monkeypatch.delenv('DISPLAY', raising=False)   # without a display PyBullet's GUI ended the process
     proc = start(install, exe, '--ros-args', *args, domain=new_domain())
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 2 and message in out, out

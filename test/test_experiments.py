@@ -1,7 +1,11 @@
 """The experiment CLI end to end on short runs: outputs and their columns, resume, determinism, bad input."""
 import json
+import multiprocessing
+import os
 import subprocess
 import sys
+import threading
+import time
 
 import numpy as np
 import pytest
@@ -11,7 +15,8 @@ from hexapod_hormone.experiments import runner
 from hexapod_hormone.experiments.cli import main
 from hexapod_hormone.experiments.closed_loop import COLUMNS
 from hexapod_hormone.experiments.metrics import METRICS
-from hexapod_hormone.experiments.scenarios import NOISE, build_runs
+from hexapod_hormone.experiments.report import markdown_tables, summarise_runs
+from hexapod_hormone.experiments.scenarios import NAME_MAX, NOISE, build_runs
 
 SHORT = ['--duration', '3', '--damage-at', '1.5', '--repeats', '1', '--jobs', '1']
 
@@ -155,6 +160,7 @@ def test_gif_of_one_run_is_written_and_small(tmp_path):
     (['walk', '--duration', '0.04'], 'shorter than one control period (0.1 s)'),
     (['walk', '--duration', 'inf'], 'positive, finite'),
     (['walk', '--duration', 'nan'], 'positive, finite'),
+    (['walk', '--duration', '1e308'], 'more than 1e+07 control steps of 0.1 s'),
     (['sweep', '--set', 'hormone.alpha=0.1,0.10'], 'value 0.1 given twice'),
     (['walk', '--mechanism', 'hexapod'], 'unknown mechanism'),
     (['walk', '--set', 'hormone.nope=1'], 'unknown config key'),
@@ -223,3 +229,118 @@ def test_module_entry_point_runs_and_reports_bad_input(tmp_path):
     bad = subprocess.run([sys.executable, '-m', 'hexapod_hormone.experiments', 'damage', '--duration', '3',
                           '--out', str(tmp_path / 'x')], capture_output=True, text=True)
     assert bad.returncode == 2 and 'damage-at' in bad.stderr and not (tmp_path / 'x').exists()
+
+
+def test_an_empty_out_is_refused_rather_than_taken_for_the_current_directory(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(['walk', '--mechanism', 'iahm', '--duration', '1', '--repeats', '1', '--out', '']) == 2
+    assert '--out: must not be empty' in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
+def test_gui_without_a_display_is_refused_before_anything_is_written(tmp_path, capsys, monkeypatch):
+    """PyBullet would end the worker process ("cannot connect to X server") instead of raising."""
+    monkeypatch.delenv('DISPLAY', raising=False)
+    out = tmp_path / 'out'
+    assert main(['walk', '--mechanism', 'iahm', '--duration', '1', '--set', 'gui=true', '--out', str(out)]) == 2
+    assert 'DISPLAY is not set' in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_sweep_point_too_long_for_a_file_name_is_refused(tmp_path, capsys):
+    flat = load_config().to_flat()
+    keys = [k for k, v in flat.items() if isinstance(v, float) and k.startswith(('hormone.', 'cpg.', 'sim.'))]
+    sets, length = [], 0
+    for key in keys:
+        sets += ['--set', f'{key}={flat[key]}']
+        length += len(f'{key}={flat[key]}') + 1
+        if length > NAME_MAX:
+            break
+    assert length > NAME_MAX
+    out = tmp_path / 'out'
+    assert main(['sweep', *sets, '--duration', '1', '--out', str(out)]) == 2
+    assert 'over the 255 a file name may have' in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_sweep_point_is_the_same_directory_whatever_the_order_of_its_keys():
+    one = build_runs('sweep', ('ahm',), 1, 1.0, assignments=['hormone.gamma=0.001', 'hormone.window=10'])
+    two = build_runs('sweep', ('ahm',), 1, 1.0, assignments=['hormone.window=10', 'hormone.gamma=0.001'])
+    assert [s.relpath for s in one] == [s.relpath for s in two] == [
+        'sweep/walk/hormone.gamma=0.001+hormone.window=10/ahm/seed_0']
+
+
+def _doc(seed, duration=2.0, mechanism='ahm', scenario='walk', **config):
+    return {'scenario': scenario, 'mechanism': mechanism, 'seed': seed, 'duration': duration, 'damage_at': None,
+            'metrics': {}, 'config': {'seed': seed, 'hormone.gamma': 0.0005, **config}}
+
+
+@pytest.mark.parametrize('docs, kept_seeds', [
+    ([_doc(0), _doc(1, duration=3.0), _doc(2, duration=3.0)], [1, 2]),            # most runs' duration
+    ([_doc(0), _doc(1, **{'hormone.gamma': 0.1}), _doc(2)], [0, 2]),               # most runs' config
+    ([_doc(0, **{'hormone.gamma': 0.1}), _doc(1)], [0]),                           # a tie: the lowest seed's
+    ([_doc(0), _doc(1)], [0, 1]),
+])
+def test_a_group_the_command_did_not_run_is_summarised_over_one_duration_and_config(docs, kept_seeds):
+    other = build_runs('walk', ('iahm',), 1, 1.0)      # ran iahm: the ahm group is as found
+    kept, left = runner.select_runs(docs, other)
+    assert [d['seed'] for d in kept] == kept_seeds
+    assert len(kept) + len(left) == len(docs)
+
+
+def test_the_report_gives_each_mechanisms_duration_where_they_differ():
+    summary = summarise_runs([_doc(0, duration=2.0), _doc(0, duration=3.0, mechanism='iahm')])
+    assert '2 s; runs: ahm 1, iahm 1.' not in '\n'.join(markdown_tables(summary))
+    assert 'ahm 2 s; iahm 3 s; runs: ahm 1, iahm 1.' in markdown_tables(summary)
+    same = summarise_runs([_doc(0), _doc(0, mechanism='iahm')])
+    assert '2 s; runs: ahm 1, iahm 1.' in markdown_tables(same)
+
+
+def test_a_run_whose_csv_is_gone_is_not_taken_for_finished(tmp_path):
+    assert main(['walk', '--mechanism', 'tripod', '--duration', '1', '--repeats', '2', '--jobs', '1', '--no-figures',
+                 '--out', str(tmp_path)]) == 0
+    (tmp_path / 'walk' / 'tripod' / 'seed_0.csv').unlink()
+    assert [d['seed'] for d in runner.load_runs(tmp_path)] == [1]
+
+
+def test_the_progress_bar_shows_from_the_start(tmp_path, capsys):
+    runner.run_specs(build_runs('walk', ('tripod',), 1, 1.0), tmp_path, jobs=1)
+    lines = capsys.readouterr().err.splitlines()
+    assert '0/1 runs' in lines[0] and 'ETA -:--:--' in lines[0] and '1/1 runs' in lines[1]
+
+
+def test_a_worker_that_dies_fails_its_runs_instead_of_hanging_the_others(tmp_path):
+    """A worker killed (or ended by PyBullet) used to leave multiprocessing.Pool waiting for its
+    run for good."""
+    specs = build_runs('walk', ('tripod',), 2, 60.0)
+    result = []
+
+    def cpu_seconds(process):
+        try:
+            with open(f'/proc/{process.pid}/stat') as f:
+                fields = f.read().rsplit(')', 1)[1].split()
+        except OSError:
+            return 0.0
+        return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+    def kill_a_worker():     # once it is well into its run: past the imports and the world's build
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            busy = [c for c in multiprocessing.active_children() if cpu_seconds(c) > 2.5]
+            if busy:
+                busy[0].kill()
+                return
+            time.sleep(0.05)
+
+    killer = threading.Thread(target=kill_a_worker, daemon=True)
+    runs = threading.Thread(target=lambda: result.append(runner.run_specs(specs, tmp_path, jobs=2, progress=False)),
+                            daemon=True)
+    killer.start()
+    runs.start()
+    runs.join(timeout=120)
+    assert not runs.is_alive(), 'run_specs still waits for the killed worker'
+    done, skipped, failed = result[0]
+    assert failed and all(error == runner.WORKER_DIED for _, error in failed)
+    assert done + len(failed) == len(specs) and skipped == 0
+    assert sorted(where for where, _ in failed) == sorted(
+        s.relpath for s in specs if not (tmp_path / s.relpath).with_suffix('.json').is_file())

@@ -243,3 +243,9 @@ def test_closed_world_refuses_use():
     w.close()
     with pytest.raises(RuntimeError):
         w.observe()
+
+
+def test_a_gui_world_without_a_display_raises_instead_of_ending_the_process(monkeypatch):
+    monkeypatch.delenv('DISPLAY', raising=False)
+    with pytest.raises(RuntimeError, match='DISPLAY is not set'):
+        World(Config().replace({'gui': True}))

@@ -18,6 +18,13 @@ EXAMPLES = """examples:
 """
 
 
+def _directory(text):
+    """``--out``: a path; an empty one (which would mean the current directory) is refused."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError('must not be empty (use . for the current directory)')
+    return Path(text)
+
+
 def parser():
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument('--mechanism', default='all', help=f'{"|".join(MECHANISMS)}|all (default all)')
@@ -28,7 +35,7 @@ def parser():
                         help='s, when the damage scenarios disable legs (default 90)')
     common.add_argument('--seed', type=int, default=0, help='first seed; repeat k uses seed+k (default 0)')
     common.add_argument('--jobs', type=int, default=os.cpu_count() or 1, help='worker processes (default: all cores)')
-    common.add_argument('--out', type=Path, default=Path('results'), help='output directory (default results)')
+    common.add_argument('--out', type=_directory, default=Path('results'), help='output directory (default results)')
     common.add_argument('--gif', action='store_true', help='also write a GIF of one run (World.render)')
     common.add_argument('--config', type=Path, default=None, help='ROS parameters YAML (default: the shipped one)')
     common.add_argument('--set', action='append', default=[], metavar='KEY=V[,V...]',
@@ -104,7 +111,7 @@ def _run(args, specs, figures, report, runner):
         print(f'experiments: left out of the summary: {len(left)} run(s) under {args.out} made with another '
               f'duration or config (e.g. {left[0]["scenario"]}/{left[0]["mechanism"]}/seed_{left[0]["seed"]})',
               file=sys.stderr)
-    summary = report.write_summary(args.out, runs)
+    summary = report.write_summary(args.out, runs, left)
     made = [] if args.no_figures else figures.make_figures(args.out, runs, summary['scenarios'])
     path = report.write_report(args.out, summary, made)
     print(f'{ran} run(s) done, {skipped} skipped; report: {path}', file=sys.stderr)

@@ -51,10 +51,15 @@ THRESHOLDS = {name: getattr(m, name) for name in (
     'RECOVERY_HEADING_RATE_DEG_S', 'RECOVERY_SPEED_FRACTION', 'HORMONE_WINDOW_S')}
 
 
-def write_summary(out, runs):
-    """Write ``out/summary.json``; returns the summary document."""
+def run_name(doc):
+    return f'{doc["scenario"]}/{doc["mechanism"]}/seed_{doc["seed"]}'
+
+
+def write_summary(out, runs, left_out=()):
+    """Write ``out/summary.json`` of ``runs``, naming the finished runs ``left_out`` of it (made with
+    another duration or config than the rest of their scenario x mechanism); returns the document."""
     doc = {'noise': NOISE, 'thresholds': THRESHOLDS, 'metric_definitions': definitions(),
-           'scenarios': summarise_runs(runs)}
+           'scenarios': summarise_runs(runs), 'left_out': [run_name(d) for d in left_out]}
     write_json(Path(out) / 'summary.json', doc)
     return doc
 
@@ -86,15 +91,23 @@ def cell(stat):
     return text + (f' (n={stat["n"]}, {stat["null"]} null)' if stat['null'] else '')
 
 
+def _timing(mechs):
+    """A scenario's duration and damage time ("300 s, damage at 90 s"), per mechanism if they differ."""
+    def text(group):
+        damage = '/'.join(f'{d:g}' for d in group['damage_at'])
+        return '/'.join(f'{d:g}' for d in group['durations']) + ' s' + (f', damage at {damage} s' if damage else '')
+    texts = {k: text(v) for k, v in mechs.items()}
+    if len(set(texts.values())) == 1:
+        return next(iter(texts.values()))
+    return '; '.join(f'{k} {t}' for k, t in texts.items())
+
+
 def markdown_tables(summary, heading='###'):
     """One markdown table per scenario: metric rows, a column per mechanism, then the paper's."""
     lines = []
     for scenario, mechs in summary.items():
-        first = next(iter(mechs.values()))
-        dur = '/'.join(f'{d:g}' for d in first['durations'])
-        dmg = ', damage at ' + '/'.join(f'{d:g}' for d in first['damage_at']) + ' s' if first['damage_at'] else ''
         runs = ', '.join(f'{k} {v["runs"]}' for k, v in mechs.items())
-        lines += [f'{heading} {scenario}', '', f'{dur} s{dmg}; runs: {runs}.', '']
+        lines += [f'{heading} {scenario}', '', f'{_timing(mechs)}; runs: {runs}.', '']
         paper_mechs = [k for k, v in mechs.items() if v['paper']]
         header = ['metric', 'unit', *mechs, *[f'paper {k}' for k in paper_mechs]]
         lines += ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
@@ -114,11 +127,16 @@ def write_report(out, summary_doc, figures=()):
     """Write ``out/report.md`` from the summary document and the figure paths."""
     out = Path(out)
     noise = ', '.join(f'`{k}` = {v}' for k, v in summary_doc['noise'].items())
+    left = summary_doc.get('left_out', [])
     lines = ['# hexapod_hormone experiment report', '',
-             f'Every finished run under `{out}`: mean ± sample SD over the repeats (seeds). Repeats differ '
+             f'The finished runs under `{out}`: mean ± sample SD over the repeats (seeds). Repeats differ '
              f'only by their seed, which drives the small seeded noise applied to every run: {noise} '
              '(the shipped config has none). Runs that gave no value (null) are left out of the mean '
              'and counted.', '']
+    if left:
+        lines += [f'Left out: {len(left)} finished run(s) made with another duration or config than the '
+                  f'runs summarised for their scenario and mechanism: {", ".join(left[:10])}'
+                  f'{", ..." if len(left) > 10 else ""}.', '']
     lines += markdown_tables(summary_doc['scenarios'])
     if figures:
         lines += ['## Figures', '']

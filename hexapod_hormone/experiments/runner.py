@@ -3,7 +3,8 @@
 Each worker process builds its own World. A run writes ``seed_<k>.csv`` and then ``seed_<k>.json``,
 each to a temporary file moved into place with ``os.replace``: a run is complete when its JSON
 exists and holds the same config and duration, and a re-run skips it. Ctrl-C stops the workers;
-every run finished before it stays on disk.
+every run finished before it stays on disk. A worker process that dies (killed, or ended inside
+PyBullet) fails the runs it had not finished, instead of leaving the others waiting for them.
 """
 import json
 import multiprocessing
@@ -11,6 +12,9 @@ import os
 import signal
 import sys
 import time
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +28,8 @@ GIF_FRAME_PERIOD = 1.0        # s of simulated time between GIF frames
 GIF_FRAME_MS = 100            # ms per GIF frame (10x faster than real time)
 GIF_SIZE = (240, 180)
 GIF_MAX_BYTES = 5_000_000
+WORKER_DIED = ('not finished: a worker process died (it was killed, or PyBullet ended it); '
+               'the finished runs are kept, re-run to resume')
 
 
 def _atomic_write(path, write):
@@ -99,14 +105,28 @@ def conflicts(specs, out):
     return found
 
 
+def _variant(doc):
+    """What the runs of one scenario x mechanism share to be summarised together: the duration and
+    the config apart from the seed."""
+    config = {k: v for k, v in (doc.get('config') or {}).items() if k != 'seed'}
+    return doc.get('duration'), json.dumps(config, sort_keys=True)
+
+
 def select_runs(docs, specs):
-    """Split finished runs into (summarised, left out): of each scenario x mechanism that ``specs``
-    ran, only the runs with the specs' duration and configuration (any seed); other groups as found."""
+    """Split finished runs (sorted by seed within a group, as :func:`load_runs` gives them) into
+    (summarised, left out). Each scenario x mechanism is summarised over the runs of one duration and
+    config (any seed): the specs' where ``specs`` ran that group, else the one most of its runs
+    share (on a tie, the lowest seed's)."""
     current = {(s.scenario, s.mechanism): s for s in specs}
+    groups = {}
+    for doc in docs:
+        groups.setdefault((doc['scenario'], doc['mechanism']), []).append(_variant(doc))
+    reference = {key: Counter(variants).most_common(1)[0][0] for key, variants in groups.items()}
     kept, left = [], []
     for doc in docs:
-        spec = current.get((doc['scenario'], doc['mechanism']))
-        same = spec is None or set(differences(doc, spec)) <= {'seed'}
+        key = (doc['scenario'], doc['mechanism'])
+        spec = current.get(key)
+        same = set(differences(doc, spec)) <= {'seed'} if spec else _variant(doc) == reference[key]
         (kept if same else left).append(doc)
     return kept, left
 
@@ -191,12 +211,17 @@ class Progress:
         return f'{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}'
 
     def update(self, label=''):
+        """One more run done."""
         self.done += 1
+        self.draw(label)
+
+    def draw(self, label=''):
+        """Show the bar (from the start: a 0/N line with no ETA until a run has finished)."""
         elapsed = time.perf_counter() - self.start
-        eta = elapsed / self.done * (self.total - self.done)
+        eta = self._clock(elapsed / self.done * (self.total - self.done)) if self.done else '-:--:--'
         filled = int(self.width * self.done / max(self.total, 1))
         line = (f'[{"#" * filled}{"." * (self.width - filled)}] {self.done}/{self.total} runs  '
-                f'elapsed {self._clock(elapsed)}  ETA {self._clock(eta)}  {label}')
+                f'elapsed {self._clock(elapsed)}  ETA {eta}  {label}')
         self.stream.write(('\r' + line + '\x1b[K') if self.tty else line + '\n')
         if self.tty and self.done == self.total:
             self.stream.write('\n')
@@ -218,6 +243,7 @@ def run_specs(specs, out, jobs=None, gif_spec=None, progress=True):
         return 0, skipped, []
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(todo)))
     bar = Progress(len(todo), stream=None if progress else open(os.devnull, 'w'))
+    bar.draw(f'{jobs} worker(s)')
     tasks = [(s, str(out), s == gif_spec) for s in todo]
     failed = []
 
@@ -233,17 +259,20 @@ def run_specs(specs, out, jobs=None, gif_spec=None, progress=True):
         for task in tasks:
             done(*_worker(task))
         return len(todo) - len(failed), skipped, failed
-    context = multiprocessing.get_context('spawn')
-    pool = context.Pool(jobs, initializer=_ignore_sigint, maxtasksperchild=None)
+    pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context('spawn'), initializer=_ignore_sigint)
     try:
-        for result in pool.imap_unordered(_worker, tasks):
-            done(*result)
-        pool.close()
+        futures = {pool.submit(_worker, task): task[0] for task in tasks}
+        for future in as_completed(futures):
+            try:
+                done(*future.result())
+            except BrokenProcessPool:
+                done(futures[future], None, WORKER_DIED)
     except BaseException:
-        pool.terminate()
+        for child in multiprocessing.active_children():   # the workers (they ignore SIGINT)
+            child.terminate()
         raise
     finally:
-        pool.join()
+        pool.shutdown(wait=True, cancel_futures=True)
         _remove_partial(out)
     return len(todo) - len(failed), skipped, failed
 
@@ -258,14 +287,16 @@ def _remove_partial(out):
 
 
 def load_runs(out):
-    """Every finished run's JSON document under ``out`` (sorted by scenario, mechanism, seed)."""
+    """Every finished run's JSON document under ``out`` whose CSV is there too (sorted by scenario,
+    mechanism, seed)."""
     docs = []
     for path in sorted(Path(out).rglob('seed_*.json')):
         try:
             doc = json.loads(path.read_text())
         except (OSError, ValueError):
             continue
-        if {'scenario', 'mechanism', 'seed', 'metrics'} <= set(doc):
-            doc['_csv'] = str(path.with_suffix('.csv'))
+        csv_path = path.with_suffix('.csv')
+        if {'scenario', 'mechanism', 'seed', 'metrics'} <= set(doc) and csv_path.is_file():  # as is_complete
+            doc['_csv'] = str(csv_path)
             docs.append(doc)
     return sorted(docs, key=lambda d: (d['scenario'], d['mechanism'], d['seed']))

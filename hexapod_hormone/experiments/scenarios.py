@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 from ..core.config import load_config, parse_value
 from ..core.legs import parse_legs
+from ..sim.display import display_problem
 
 MECHANISMS = ('ahm', 'iahm', 'tripod')
 
@@ -49,6 +50,8 @@ COMMANDS = {
     'all': ('walk', 'damage_r2l3', 'damage_r2r3l3'),
 }
 SWEEP_REPEATS = 3
+MAX_STEPS = 10_000_000         # control steps per run (11.6 days at 10 Hz; the recording would take 2.7 GB)
+NAME_MAX = 255                 # bytes of a file name (Linux, macOS)
 
 
 @dataclass(frozen=True)
@@ -81,7 +84,11 @@ def damage_schedule(scenario, damage_at):
 
 
 def check_timing(duration, damage_at, control_period, damaged):
-    """ValueError unless the run records at least one step and the damage falls on a recorded one."""
+    """ValueError unless the run records at least one step (at most MAX_STEPS) and the damage falls
+    on a recorded one."""
+    if not duration / control_period <= MAX_STEPS:
+        raise ValueError(f'--duration {duration:g} s is more than {MAX_STEPS:g} control steps of '
+                         f'{control_period:g} s')
     steps = round(duration / control_period)
     if steps < 1:
         raise ValueError(f'--duration {duration:g} s is shorter than one control period ({control_period:g} s)')
@@ -109,7 +116,13 @@ def parse_assignments(items):
 
 
 def _point_name(point):
-    return '+'.join(f'{k}={v}' for k, v in point.items()) or 'default'
+    """The directory of a sweep point: its assignments sorted by key, so that the order of the
+    ``--set`` options does not make the same point twice. ValueError if it is too long a file name."""
+    name = '+'.join(f'{k}={v}' for k, v in sorted(point.items())) or 'default'
+    if len(name.encode()) > NAME_MAX:
+        raise ValueError(f'sweep point {name[:60]}...: its directory name would be {len(name.encode())} bytes, '
+                         f'over the {NAME_MAX} a file name may have; sweep fewer keys at once')
+    return name
 
 
 def build_runs(command, mechanisms, repeats=None, duration=DEFAULT_DURATION, damage_at=DEFAULT_DAMAGE_AT,
@@ -160,6 +173,8 @@ def build_runs(command, mechanisms, repeats=None, duration=DEFAULT_DURATION, dam
                                  'damage.schedule': damage_schedule(scenario, damage_at)}
                     config = base.replace(overrides)
                     check_timing(duration, damage_at, config.control_period, scenario.damaged)
+                    if display_problem(config):
+                        raise ValueError(display_problem(config))
                     runs.append(RunSpec(out_name, name, mechanism, k, float(duration),
                                         float(damage_at) if scenario.damaged else None,
                                         scenario.damaged_legs, config.to_flat()))

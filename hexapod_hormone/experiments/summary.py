@@ -57,7 +57,11 @@ def main(argv=None):
     if len(record['t']) < 2:
         print(f'error: {argv[0]} has fewer than two steps', file=sys.stderr)
         return 2
-    plot_summary(record, argv[1])
+    try:
+        plot_summary(record, argv[1])
+    except OSError as exc:
+        print(f'error: cannot write {argv[1]}: {exc.strerror or exc}', file=sys.stderr)
+        return 2
     return 0
 
 

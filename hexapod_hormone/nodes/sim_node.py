@@ -26,7 +26,7 @@ from ..core.legs import ALL_JOINTS, LEGS
 from . import interface as ifc
 from .damage_hold import DamageHold
 from .entry import run
-from .params import ConfigParameters
+from .params import ConfigParameters, StartupError
 
 WAIT_WARNING_S = 1.0      # hold this long before naming the missing legs
 RESET_GRACE_S = 0.3       # after a reset, let every node see the clock jump before step 0
@@ -48,7 +48,10 @@ class SimNode(Node):
         self.params = ConfigParameters(self, ('mechanism', 'timing', 'control_period', 'seed', 'gui',
                                               'sim.', 'damage.'))
         config = self.params.config
+        from ..sim.display import display_problem
         from ..sim.world import World
+        if display_problem(config):
+            raise StartupError(display_problem(config))
         self.world = World(config, measure_power=False)  # no topic carries the joint power
         self.lockstep = config.timing == 'lockstep'
         self.dt = config.control_period

@@ -20,6 +20,7 @@ from ..core.cpg import lifted_posture, stance_targets
 from ..core.geometry import quaternion_to_rpy
 from ..core.legs import ALL_JOINTS, LEGS, NUM_LEGS, check_leg
 from ..core.paths import share_file
+from .display import display_problem
 
 DAMAGE_MODES = ('lifted', 'limp', 'locked')
 GRAVITY = 9.81
@@ -86,6 +87,8 @@ class World:
         self._dt = config.physics_dt
         self._substeps = sim.substeps
         gui = config.gui
+        if display_problem(config):
+            raise RuntimeError(display_problem(config))
         self._client = p.connect(p.GUI if gui else p.DIRECT)
         if self._client < 0:
             raise RuntimeError('cannot connect to the PyBullet physics server')
