@@ -25,11 +25,11 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'sim_node = hexapod_hormone.nodes.sim_node:main',
-            'cpg_node = hexapod_hormone.nodes.cpg_node:main',
-            'hormone_node = hexapod_hormone.nodes.hormone_node:main',
-            'damage_injector = hexapod_hormone.nodes.damage_injector:main',
-            'recorder = hexapod_hormone.nodes.recorder:main',
+            'sim_node = hexapod_hormone.nodes.console:sim_node',
+            'cpg_node = hexapod_hormone.nodes.console:cpg_node',
+            'hormone_node = hexapod_hormone.nodes.console:hormone_node',
+            'damage_injector = hexapod_hormone.nodes.console:damage_injector',
+            'recorder = hexapod_hormone.nodes.console:recorder',
             'experiments = hexapod_hormone.experiments.cli:main',
         ],
     },

@@ -1,11 +1,12 @@
 """The executables' entry pattern (nodes/entry.py): exit codes and the shutdown deadline."""
+import signal
 import subprocess
 import sys
 import time
 
 import pytest
 
-from graph_harness import ROOT, new_domain, ros_env
+from graph_harness import EXECUTABLES, ROOT, new_domain, ros_env
 
 # A node whose teardown takes ``hang`` s, run through entry.run with a 0.5 s deadline; after run()
 # returns the script stays alive 1 s more, so a watchdog left armed would still fire.
@@ -67,3 +68,30 @@ def test_the_events_executor_or_the_classic_one(hide, env, expected, warned):
     assert done.returncode == 0, done.stderr
     assert f'executor {expected}' in done.stdout
     assert ('has no rclpy.experimental.EventsExecutor' in done.stderr) is warned
+
+
+@pytest.mark.parametrize('exe', ['sim_node', 'cpg_node', 'hormone_node', 'damage_injector', 'recorder'])
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_while_the_executable_still_imports_ends_it_quietly(exe, sig, tmp_path):
+    """At 0.1 s the node's module (numpy, rclpy, PyBullet: about 0.5 s) is still being imported; a
+    Ctrl-C there used to end it with a KeyboardInterrupt traceback and exit code -2."""
+    args = ['--out', str(tmp_path / 'r.csv')] if exe == 'recorder' else []
+    proc = subprocess.Popen([str(EXECUTABLES / exe), *args, '--ros-args', '-p', 'leg:=L1'], env=ros_env(new_domain()),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(0.1)
+    proc.send_signal(sig)
+    out, _ = proc.communicate(timeout=20)
+    assert proc.returncode == 0 and 'Traceback' not in out, out
+
+
+@pytest.mark.parametrize('exe,args,message', [
+    ('damage_injector', ['--ros-args', '-p', 'damage.schedule:=2:R2;4:'],
+     'needs YAML quotes inside the shell\'s, e.g. -p "damage.schedule:=\'90:R2,L3\'"'),
+    ('recorder', ['--out', '/proc/no/such/record.csv'], 'cannot write --out /proc/no/such/record.csv'),
+])
+def test_arguments_the_node_cannot_use_end_it_with_exit_2_and_the_reason(exe, args, message):
+    done = subprocess.run([str(EXECUTABLES / exe), *args], env=ros_env(new_domain()), capture_output=True, text=True,
+                          timeout=30)
+    assert done.returncode == 2 and message in done.stderr, done.stderr
+    assert 'Traceback' not in done.stderr

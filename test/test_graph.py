@@ -281,6 +281,23 @@ def test_reset_restarts_sim_time_and_hormone(graph):
     assert [first.pose.pose.position.x, first.pose.pose.position.y] == pytest.approx(start[:2], abs=1e-9)
 
 
+def test_a_reset_at_t_0_changes_nothing_and_the_run_goes_on(graph):
+    """No node can see a reset at t = 0 as a backward clock jump. Publishing step 0 again made the
+    gland update twice, the CPGs stamp step 1 while the simulator waited for step 0, and lock-step
+    held for good."""
+    _, probe = graph
+    assert probe.call(SetBool, '/hexapod_sim/pause', SetBool.Request(data=True)).success
+    try:
+        assert probe.call(Trigger, '/hexapod_sim/reset', Trigger.Request()).success
+        time.sleep(1.0)         # past the reset's grace: step 0 is out and its commands have come
+        assert sim_time(probe, timeout=15) == 0.0
+        again = probe.call(Trigger, '/hexapod_sim/reset', Trigger.Request())
+        assert again.success and again.message == 'already at the start pose, t = 0: nothing to reset'
+    finally:
+        assert probe.call(SetBool, '/hexapod_sim/pause', SetBool.Request(data=False)).success
+    assert probe.spin_until(lambda: sim_time(probe) > 1.0, timeout=20)
+
+
 def test_stray_concentration_samples_do_not_hold_lock_step(graph):
     """A well-formed /hormone/concentration sample published by hand (no step in a Float64) puts
     the CPGs that take it steps ahead; the simulator keeps their commands for the later steps they

@@ -257,3 +257,19 @@ def test_damage_hold_ends_when_the_legs_change_or_after_the_wait(monkeypatch):
     assert warnings == ['scheduled damage at t = 2.0 s (none) not applied by damage_injector within 2 s; going on']
     hold.reset()
     assert hold.due(1.0, []) and hold.required == {'L3', 'R2'}              # a reset re-arms it
+
+
+def test_a_cpg_nodes_accepted_mi_parameters_outlive_a_reset():
+    """A simulator reset (a backward clock jump) rebuilds the leg's receptor; it used to take the
+    start-up MI limits, while the parameter still read the accepted value."""
+    from hexapod_hormone.nodes.cpg_node import CpgNode
+    rclpy.init(domain_id=new_domain())
+    try:
+        node = CpgNode('L1')
+        assert node.set_parameters([Parameter('hormone.mi_min', value=0.15)])[0].successful
+        node._on_time_jump(None)
+        node.controller.step(0, 0.0)            # L1's receptor binds at step 0: MI = clip(0.02, 0.15, ..)
+        assert node.controller.frequency_input == 0.15
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()

@@ -48,6 +48,7 @@ class CpgNode(Node):
                                f'{self.params.config.receptor_schedule}')
 
     def _on_config(self, config, changed):
+        self.controller.config = config                     # what a reset builds the receptor from
         self.controller.receptor.hormone_config = config.hormone
 
     def _on_time_jump(self, jump):

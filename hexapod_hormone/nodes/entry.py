@@ -7,6 +7,7 @@ import sys
 import rclpy
 import yaml
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
@@ -21,6 +22,8 @@ SHUTDOWN_DEADLINE_S = 3.0
 # every callback that comes without returning to the loop: the nine-node graph used 5 % less CPU
 # per control step than with one ``spin_once`` per callback (14.1 vs 14.9 ms, 3 interleaved pairs).
 SPIN_SLICE_S = 0.1
+ARGUMENT_HINT = (' (a -p value holding ":" or ";" needs YAML quotes inside the shell\'s, e.g. '
+                 '-p "damage.schedule:=\'90:R2,L3\'")')
 
 
 def _executor(node):
@@ -52,7 +55,12 @@ def run(make_node, args=None, done=None):
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.append(True))
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except _rclpy.RCLError as exc:       # e.g. a -p value that is not YAML
+        hint = ARGUMENT_HINT if 'parameter override' in str(exc) else ''
+        print(f'[ERROR] cannot start: {exc}'.split(', at /')[0] + hint, file=sys.stderr)
+        return 2
     node = executor = None
     try:
         node = make_node()

@@ -35,7 +35,7 @@ from ..core.legs import LEGS
 from ..core.record import COLUMNS, make_row
 from . import interface as ifc
 from .entry import run
-from .params import ConfigParameters
+from .params import ConfigParameters, StartupError
 
 HORMONE = (('concentration', ifc.CONCENTRATION), ('stimulus', ifc.STIMULUS), ('binding', ifc.BINDING))
 PER_LEG = (('frequency_input', Float64), ('foot_contact', Float64), ('receptor', Bool))
@@ -59,7 +59,10 @@ class Recorder(Node):
         schedule = parse_schedule(self.params.config.damage.schedule)
         self.schedule = [(round(t / self.dt), set(legs)) for t, legs in schedule]   # (step, disabled legs)
         self.duration = duration
-        self.file = open(path, 'w', newline='')
+        try:
+            self.file = open(path, 'w', newline='')
+        except OSError as exc:
+            raise StartupError(f'cannot write --out {path}: {exc.strerror or exc}') from None
         self.writer = csv.writer(self.file, lineterminator='\n')   # as the runner's CSV (csv's default is CRLF)
         self.writer.writerow(COLUMNS)
         self.file.flush()

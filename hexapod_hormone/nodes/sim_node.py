@@ -287,6 +287,8 @@ class SimNode(Node):
             self._end_damage_hold()
 
     def _on_reset(self, request, response):
+        if self.obs.step == 0:
+            return self._reset_at_start(response)
         obs = self.world.reset()
         self.world.set_disabled(self._disabled())
         self.targets = stance_targets()
@@ -294,6 +296,18 @@ class SimNode(Node):
             self.destroy_timer(self.grace_timer)
         self._start(obs, grace=True)
         response.success, response.message = True, 'robot back at its start pose, t = 0'
+        return response
+
+    def _reset_at_start(self, response):
+        """A reset at t = 0 (nothing has stepped since the start or the last reset) changes nothing:
+        the robot is at its start pose, and no node could see this reset as a backward clock jump,
+        so publishing step 0 again would make the gland update twice and the CPGs stamp the next
+        step, holding lock-step for good."""
+        disabled = self._disabled()
+        response.success = True
+        response.message = ('already at the start pose, t = 0: nothing to reset'
+                            + (f'; {", ".join(disabled)} stay(s) disabled (/damage_injector/restore_all restores '
+                               'every leg)' if disabled else ''))
         return response
 
     def _on_pause(self, request, response):
