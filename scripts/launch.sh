@@ -13,20 +13,23 @@ usage() {
 usage: scripts/launch.sh [options]
   --mechanism M     ahm | iahm | tripod                  (default iahm)
   --duration S      sim seconds to run, 0 = until Ctrl-C  (default 60)
-  --damage SCHED    timed damage "T:LEGS;..." or none    (default "30:R2,L3")
+  --damage SCHED    timed damage "T:LEGS;..." or none    (default "30:R2,L3", or R2,L3 at half
+                                                          the duration if that is shorter)
   --seed N          run seed                             (default from the config)
   --timing T        lockstep | realtime                  (default lockstep)
   --gui             open the PyBullet window
-  --domain-id N     ROS_DOMAIN_ID for this run           (default: inherited, else 0)
-  --config FILE     parameters file                      (default: the package's config/hexapod.yaml)
-  --out DIR         run folder                           (default ./runs/<date>-<mechanism>)
+  --domain-id N     ROS_DOMAIN_ID for this run, 0..232   (default: inherited, else 0)
+  --config FILE     parameters file                      (default: the package's config/hexapod.yaml;
+                                                          its values stand where no option is given)
+  --out DIR         run folder, new or without a run     (default ./runs/<date>-<mechanism>)
   --record FILE     CSV record path                      (default <run folder>/record.csv)
   --set KEY=VALUE   any other config key, repeatable (e.g. --set hormone.gamma=0.001)
 EOF
 }
+fail() { echo "launch.sh: $*" >&2; exit 2; }
 
-mechanism=iahm duration=60 damage="30:R2,L3" seed="" timing=lockstep gui=false
-config="" out="" record="" sets=()
+# the options' values, empty where not given (the parameters file's values then stand)
+mechanism="" duration=60 damage="" seed="" timing="" gui="" config="" out="" record="" sets=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --gui) gui=true; shift; continue ;;
@@ -45,19 +48,32 @@ while [ $# -gt 0 ]; do
     --config) config="$2" ;;
     --out) out="$2" ;;
     --record) record="$2" ;;
-    --set) sets+=("$2") ;;
+    --set)
+      key="${2%%=*}"
+      case "$key" in
+        mechanism|timing|gui|seed) fail "--set $key: use --$key" ;;
+        damage.schedule) fail "--set $key: use --damage" ;;
+      esac
+      sets+=("$2") ;;
   esac
   shift 2
 done
 if ! [[ "$duration" =~ ^([0-9]+[.]?[0-9]*|[.][0-9]+)$ ]]; then
-  echo "launch.sh: --duration must be a number of seconds (0 = until Ctrl-C), got '$duration'" >&2; exit 2
+  fail "--duration must be a number of seconds (0 = until Ctrl-C), got '$duration'"
 fi
 [[ "$duration" =~ ^0*[.]?0*$ ]] && duration=0
-[ "$damage" = none ] && damage=""
+if ! [[ "${ROS_DOMAIN_ID:-0}" =~ ^[0-9]{1,3}$ ]] || [ "$((10#${ROS_DOMAIN_ID:-0}))" -gt 232 ]; then
+  fail "the domain id must be an integer from 0 to 232 (where Fast DDS' ports end), got '${ROS_DOMAIN_ID}'"
+fi
+if [ -z "$damage" ] && [ -z "$config" ]; then  # the default: R2,L3 at 30 s, or at half a shorter run
+  damage="$(awk -v d="$duration" 'BEGIN { h = (d > 0 && d / 2 < 30) ? int(d * 5) / 10 : 30; printf "%g:R2,L3", h }')"
+  [[ "$damage" == 0:* ]] && damage=none
+fi
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 
 # How to start an executable: `ros2 run` when a ros2 CLI knows the package, else an installed
-# prefix on AMENT_PREFIX_PATH, else this checkout's .venv (created on first use).
+# prefix on AMENT_PREFIX_PATH, else this checkout's .venv (created on first use, or again when a
+# set-up was cut short: setup.sh writes its stamp last).
 use_ros2=0 prefix="" python=""
 if command -v ros2 >/dev/null 2>&1 && ros2 pkg prefix hexapod_hormone >/dev/null 2>&1; then
   use_ros2=1 prefix="$(ros2 pkg prefix hexapod_hormone)/lib/hexapod_hormone"
@@ -67,7 +83,8 @@ else
     if [ -x "$p/lib/hexapod_hormone/sim_node" ]; then prefix="$p/lib/hexapod_hormone"; break; fi
   done
   if [ -z "$prefix" ]; then
-    [ -x "$here/.venv/bin/python" ] || "$here/scripts/setup.sh"
+    [ -f "$here/setup.py" ] || fail "no hexapod_hormone executables found: source the workspace's install/setup.bash first"
+    { [ -x "$here/.venv/bin/python" ] && [ -f "$here/.venv/.requirements.sha256" ]; } || "$here/scripts/setup.sh"
     prefix="$here/.venv/bin" python="$here/.venv/bin/python"
   fi
 fi
@@ -80,25 +97,34 @@ command_of() {  # command_of EXE: sets the array cmd to the command that runs EX
   if [ "$use_ros2" = 1 ]; then cmd=(ros2 run hexapod_hormone "$1"); else cmd=("$prefix/$1"); fi
 }
 
-out="${out:-$PWD/runs/$(date +%Y%m%d-%H%M%S)-$mechanism}"
-record="${record:-$out/record.csv}"
-if [ -e "$record" ]; then
-  echo "launch.sh: $record exists and a record is never overwritten: choose another --out or --record" >&2; exit 2
-fi
-{ mkdir -p "$(dirname "$record")" && mkdir -p "$out/logs"; } \
-  || { echo "launch.sh: cannot create $(dirname "$record") or $out" >&2; exit 2; }
-params="$out/params.yaml"
-args=(--write "$params" --set "mechanism=$mechanism" --set "timing=$timing" --set "gui=$gui"
-      --set "damage.schedule=$damage")
+# Merge and check the parameters before anything is created: a refused value leaves nothing behind.
+merged="$(mktemp "${TMPDIR:-/tmp}/hexapod_params.XXXXXX")"
+args=(--write "$merged" --print mechanism,timing,gui,damage.schedule)
 [ -n "$config" ] && args+=(--config "$config")
-[ -n "$seed" ] && args+=(--set "seed=$seed")
+for key in mechanism timing gui seed; do [ -n "${!key}" ] && args+=(--set "$key=${!key}"); done
+if [ "$damage" = none ]; then args+=(--set "damage.schedule="); elif [ -n "$damage" ]; then args+=(--set "damage.schedule=$damage"); fi
 [ "$duration" != 0 ] && args+=(--duration "$duration")   # refuses damage after the end
 for s in "${sets[@]+"${sets[@]}"}"; do args+=(--set "$s"); done
-"$python" -m hexapod_hormone.core.config "${args[@]}" || { rmdir "$out/logs" "$out" 2>/dev/null; exit 2; }
+effective="$("$python" -m hexapod_hormone.core.config "${args[@]}")" || { rm -f "$merged"; exit 2; }
+read -r mechanism timing gui schedule <<< "$effective"  # the schedule last: it may hold spaces
+if [ "$gui" = true ] && [ "$(uname -s)" = Linux ] && [ -z "${DISPLAY:-}" ]; then
+  rm -f "$merged"; fail "gui: the PyBullet window needs an X display and DISPLAY is not set"
+fi
+out="${out:-$PWD/runs/$(date +%Y%m%d-%H%M%S)-$mechanism}"
+record="${record:-$out/record.csv}"
+params="$out/params.yaml"
+problem=""
+if [ -e "$record" ]; then problem="$record exists and a record is never overwritten: choose another --out or --record"
+elif [ -e "$params" ] || [ -e "$out/logs" ]; then problem="$out already holds a run (params.yaml, logs/): choose another --out"
+elif ! { mkdir -p "$(dirname "$record")" && mkdir -p "$out/logs"; }; then problem="cannot create $(dirname "$record") or $out"
+fi
+[ -z "$problem" ] || { rm -f "$merged"; fail "$problem"; }
+mv "$merged" "$params"
 
 pids=() names=()
 start() {  # start NAME EXE ARGS...: a background process logging to logs/NAME.log
   local name="$1"; shift
+  [ "$stop_requested" = 0 ] || return 0   # a stop came while starting: start nothing more
   command_of "$1"
   "${cmd[@]}" "${@:2}" >"$out/logs/$name.log" 2>&1 &
   pids+=($!) names+=("$name")
@@ -147,11 +173,14 @@ on_exit() {  # any other end of this script (an error, an untrapped signal) stop
   stop_all
   echo "launch.sh: ended by an error or an unexpected signal; stopped every node" >&2 || true
 }
-trap 'stop_all' INT TERM HUP
+# While the processes start, a stop only sets a flag: a trap that ran between a fork and the line
+# that records its PID would miss that process, and the script would go on starting the others.
+stop_requested=0
+trap 'stop_requested=1' INT TERM HUP
 trap on_exit EXIT
 
 ros=(--ros-args --params-file "$params")
-echo "launch.sh: $mechanism, $timing, duration ${duration}s, damage '${damage:-none}', domain ${ROS_DOMAIN_ID:-0} -> $out"
+echo "launch.sh: $mechanism, $timing, duration ${duration}s, damage '${schedule:-none}', domain ${ROS_DOMAIN_ID:-0} -> $out"
 if [ "$use_ros2" = 1 ]; then echo "launch.sh: executables via ros2 run ($prefix)"; else echo "launch.sh: executables from $prefix"; fi
 rec_args=(--out "$record"); [ "$duration" != 0 ] && rec_args+=(--duration "$duration")
 command_of recorder
@@ -163,6 +192,8 @@ start hexapod_sim sim_node "${ros[@]}"
 for leg in L1 L2 L3 R1 R2 R3; do start "cpg_$leg" cpg_node "${ros[@]}" -p "leg:=$leg"; done
 start hormone_gland hormone_node "${ros[@]}"
 start damage_injector damage_injector "${ros[@]}"
+trap 'stop_all' INT TERM HUP
+[ "$stop_requested" = 0 ] || stop_all
 # Run until the recorder is done (end of --duration) or a signal. A node that exits is reported;
 # the graph keeps running (lock-step holds until a replacement for a CPG node is started), unless
 # the simulator died or a node refused its parameters (exit code 2).
@@ -188,7 +219,8 @@ fi
 steps=$(( $( { [ -f "$record" ] && wc -l < "$record"; } || echo 1) - 1 ))
 summary="$out/summary.png"
 if [ "$steps" -le 0 ] || ! "$python" -m hexapod_hormone.experiments.summary "$record" "$summary"; then
-  echo "launch.sh: could not draw the summary" >&2; summary="none"
+  echo "launch.sh: could not draw the summary" >&2 || true; summary="none"
 fi
-echo "launch.sh: record $record ($(( steps > 0 ? steps : 0 )) steps), summary $summary"
+# (|| true: after a closed terminal's SIGHUP the output is gone, and the run still ended cleanly)
+echo "launch.sh: record $record ($(( steps > 0 ? steps : 0 )) steps), summary $summary" || true
 exit "$status"

@@ -28,6 +28,8 @@ rm -f "$stamp"
 pipq install --upgrade pip
 pipq install -r "$req"
 pipq install --no-deps --no-build-isolation -e "$here"
-"$venv/bin/python" -c "import rclpy, pybullet, numpy, yaml, matplotlib" >/dev/null 2>&1
+if ! check="$("$venv/bin/python" -c "import rclpy, pybullet, numpy, yaml, matplotlib" 2>&1)"; then
+  echo "setup.sh: the installed packages do not import:" >&2; echo "$check" | tail -n 5 >&2; exit 1
+fi
 echo "$want" > "$stamp"
 echo "setup.sh: done. Activate with: source $venv/bin/activate"

@@ -6,6 +6,7 @@ import shutil
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,6 +22,9 @@ from hexapod_hormone.core.config import load_config
 from hexapod_hormone.core.record import COLUMNS
 from hexapod_hormone.experiments.closed_loop import ClosedLoop
 from hexapod_hormone.experiments.summary import load_record
+
+
+EXECUTABLE_NAMES = {'sim_node', 'cpg_node', 'hormone_node', 'damage_injector', 'recorder'}
 
 
 def rows_with_r2_disabled(record):
@@ -119,8 +123,7 @@ def test_the_stop_handler_leaves_the_monitoring_loops_variables_alone():
     """``stop_all`` is launch.sh's Ctrl-C / SIGTERM trap, so it can run in the middle of the loop that
     watches the nodes, which iterates with ``i``. It once set ``i`` to its own counter, and launch.sh
     died with "pids[$i]: unbound variable" and exit 1 (seen in 1 of about 100 stops)."""
-    text = (ROOT / 'scripts' / 'launch.sh').read_text()
-    functions = text[text.index('alive() {'):text.index("trap 'stop_all' INT TERM")]
+    functions = ''.join(launch_function(name) for name in ('alive', 'add_tree', 'stop_all'))
     script = f'set -euo pipefail\npids=(); i=3; pid=7\n{functions}stop_all\necho "$i $pid $stopping"\n'
     result = subprocess.run(['bash', '-c', script], capture_output=True, text=True, timeout=30)
     assert result.returncode == 0 and result.stdout.split() == ['3', '7', '1'], result.stderr
@@ -165,12 +168,100 @@ def test_alive_tells_a_running_process_from_a_zombie_and_a_gone_one(tmp_path):
     (['--mechanism', 'walk'], "mechanism: 'walk' is not one of ahm, iahm, tripod"),
     (['--record', '/proc/no/record.csv'], 'cannot create'),
     (['--duration', '5', '--damage', '2:R2;7.5:'], 'damage at t = 7.5 s comes after the end of the run (--duration 5)'),
+    (['--duration', '0.15'], '--duration 0.15 s is shorter than two control steps (0.2 s)'),
+    (['--domain-id', 'abc'], "the domain id must be an integer from 0 to 232 (where Fast DDS' ports end), got 'abc'"),
+    (['--domain-id', '999'], "got '999'"),
+    (['--set', 'mechanism=ahm'], '--set mechanism: use --mechanism'),
+    (['--set', 'damage.schedule=1:R2'], '--set damage.schedule: use --damage'),
+    (['--gui'], 'gui: the PyBullet window needs an X display and DISPLAY is not set'),
 ])
 def test_bad_launch_arguments_are_refused_with_exit_2_before_anything_starts(tmp_path, args, message):
+    env = ros_env(new_domain())
+    env.pop('DISPLAY', None)
     result = subprocess.run([str(ROOT / 'scripts' / 'launch.sh'), '--out', str(tmp_path / 'run'), *args],
-                            env=ros_env(new_domain()), capture_output=True, text=True, timeout=60)
+                            env=env, capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and message in result.stderr, result.stdout + result.stderr
     assert not (tmp_path / 'run').exists() and 'Traceback' not in result.stderr
+
+
+@pytest.mark.parametrize('args', [[], ['--record', 'new/sub/record.csv']])
+def test_a_refused_value_leaves_no_folder_behind(tmp_path, args):
+    """The run folder (default ./runs/<date>-<mechanism>) and a --record's folders were created
+    before the parameters were checked."""
+    result = subprocess.run([str(ROOT / 'scripts' / 'launch.sh'), *args, '--seed', 'x'], cwd=tmp_path,
+                            env=ros_env(new_domain()), capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and "seed" in result.stderr, result.stderr
+    assert not list(tmp_path.iterdir())
+
+
+def test_an_out_that_holds_a_run_is_refused_and_left_as_it_was(tmp_path):
+    (tmp_path / 'run' / 'logs').mkdir(parents=True)
+    (tmp_path / 'run' / 'logs' / 'hexapod_sim.log').write_text('kept\n')
+    result = subprocess.run([str(ROOT / 'scripts' / 'launch.sh'), '--out', str(tmp_path / 'run'),
+                             '--record', str(tmp_path / 'other.csv')],
+                            env=ros_env(new_domain()), capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and 'already holds a run (params.yaml, logs/)' in result.stderr, result.stderr
+    assert [p.name for p in (tmp_path / 'run').rglob('*')] == ['logs', 'hexapod_sim.log']
+    assert not (tmp_path / 'other.csv').exists()
+
+
+@pytest.mark.parametrize('case', ['config file', 'short default'])
+def test_a_config_files_values_stand_and_the_default_damage_fits_a_short_run(tmp_path, case):
+    """launch.sh used to --set its own defaults (iahm, damage at 30 s) over a --config file's values;
+    and its default damage at 30 s refused any run shorter than that."""
+    args = ['--duration', '2']
+    if case == 'config file':
+        text = (ROOT / 'config' / 'hexapod.yaml').read_text()
+        text = text.replace('mechanism: iahm', 'mechanism: ahm').replace('schedule: ""', 'schedule: "1:L1"')
+        (tmp_path / 'mine.yaml').write_text(text)
+        args += ['--config', str(tmp_path / 'mine.yaml')]
+    graph = Graph(tmp_path / 'run', *args)
+    assert graph.wait(timeout=120) == 0, graph.output
+    mechanism, damage, legs = ('ahm', '1:L1', ['L1']) if case == 'config file' else ('iahm', '1:R2,L3', ['R2', 'L3'])
+    assert f"launch.sh: {mechanism}, lockstep, duration 2s, damage '{damage}'" in graph.output
+    config = load_config(tmp_path / 'run' / 'params.yaml')
+    assert (config.mechanism, config.damage.schedule) == (mechanism, damage)
+    record = load_record(tmp_path / 'run' / 'record.csv')
+    for leg in LEGS:
+        assert list(record[f'enabled_{leg}'][record['t'] >= 1.0 - 1e-9]) == [0.0 if leg in legs else 1.0] * 10
+
+
+def started_nodes(pid):
+    """launch.sh's children that run one of the package's executables (a fork still running bash,
+    or the config check's python, is not one)."""
+    try:
+        with open(f'/proc/{pid}/task/{pid}/children') as f:
+            children = f.read().split()
+    except FileNotFoundError:
+        return []
+    nodes = []
+    for child in children:
+        try:
+            with open(f'/proc/{child}/cmdline', 'rb') as f:
+                argv = f.read().split(b'\0')
+        except FileNotFoundError:
+            continue
+        if any(Path(arg.decode()).name in EXECUTABLE_NAMES for arg in argv[:2]):
+            nodes.append(child)
+    return nodes
+
+
+@pytest.mark.parametrize('sig,started', [(signal.SIGTERM, 1), (signal.SIGTERM, 6), (signal.SIGHUP, 9),
+                                         ('ctrl-c', 3)])
+def test_a_stop_while_the_processes_start_still_stops_every_one(tmp_path, sig, started):
+    """A stop trapped while launch.sh still started its processes stopped those it knew of, then
+    went on starting the rest, which ran on as orphans (or, between a fork and the line recording
+    its PID, launch.sh waited for good)."""
+    graph = Graph(tmp_path / 'run', '--duration', '0', '--damage', 'none')
+    wait_until(lambda: len(started_nodes(graph.proc.pid)) >= started, timeout=30)
+    start = time.monotonic()
+    if sig == 'ctrl-c':
+        os.killpg(graph.proc.pid, signal.SIGINT)
+    else:
+        graph.proc.send_signal(sig)
+    assert graph.wait(timeout=10) == 0, graph.output
+    wait_until(lambda: not graph.children(), timeout=5)
+    assert time.monotonic() - start <= 5.0 and not graph.children(), graph.output
 
 
 def test_an_existing_record_is_never_overwritten(tmp_path):

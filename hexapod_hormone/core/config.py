@@ -364,7 +364,9 @@ def main(argv=None):
     parser.add_argument('--write', default=None, help='write the merged parameters file here')
     parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE')
     parser.add_argument('--duration', type=float, default=None,
-                        help='refuse damage scheduled after this run length (s)')
+                        help='refuse damage scheduled after this run length (s), and a run of fewer than two steps')
+    parser.add_argument('--print', default='', metavar='KEY[,KEY...]',
+                        help='print these keys of the merged configuration, space-separated')
     options = parser.parse_args(argv)
     try:
         overrides = {}
@@ -374,19 +376,34 @@ def main(argv=None):
                 raise ValueError(f'--set {item!r} is not KEY=VALUE')
             overrides[key] = parse_value(key, text)
         source = options.config or default_config_path()
+        config = load_config(source, overrides)
         if options.duration is not None:
-            late = late_damage(load_config(source, overrides).damage.schedule, options.duration)
-            if late is not None:
-                raise ValueError(f'damage at t = {late:g} s comes after the end of the run '
-                                 f'(--duration {options.duration:g})')
+            _check_duration(config, options.duration)
         if options.write:
             write_params_file(source, options.write, overrides)
-        else:
-            load_config(source, overrides)
+        flat = config.to_flat()
+        keys = [k for k in options.print.split(',') if k]
+        unknown = [k for k in keys if k not in flat]
+        if unknown:
+            raise ValueError(f'--print: unknown key(s) {", ".join(unknown)}')
     except (ValueError, OSError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
+    if keys:
+        print(' '.join(str(flat[k]).lower() if isinstance(flat[k], bool) else str(flat[k]) for k in keys))
     return 0
+
+
+def _check_duration(config, duration):
+    """ValueError for a run of ``duration`` s that records fewer than two steps or ends before a
+    scheduled damage."""
+    if duration < 2 * config.control_period - 1e-9:
+        raise ValueError(f'--duration {duration:g} s is shorter than two control steps '
+                         f'({2 * config.control_period:g} s): a record needs two rows for its summary')
+    late = late_damage(config.damage.schedule, duration)
+    if late is not None:
+        raise ValueError(f'damage at t = {late:g} s comes after the end of the run (--duration {duration:g}); '
+                         'give an earlier --damage time, or --damage none')
 
 
 if __name__ == '__main__':

@@ -18,6 +18,9 @@ from .params import StartupError
 # spins inside rmw_destroy_node for good). Past this deadline faulthandler's watchdog, a C thread
 # that needs no GIL, prints where the process hangs and ends it with exit code 1.
 SHUTDOWN_DEADLINE_S = 3.0
+# a clean stop: Ctrl-C, SIGTERM, and the hangup of a closed terminal (which reaches every process of
+# its foreground group, so the nodes that scripts/launch.sh started as well as launch.sh)
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 # s: how often the spin loop looks at the stop flag and ``done``. Within a slice the executor runs
 # every callback that comes without returning to the loop: the nine-node graph used 5 % less CPU
 # per control step than with one ``spin_once`` per callback (14.1 vs 14.9 ms, 3 interleaved pairs).
@@ -42,7 +45,7 @@ def _executor(node):
 
 
 def run(make_node, args=None, done=None):
-    """``rclpy.init``, build the node, spin it until SIGINT / SIGTERM (or ``done(node)``), clean up.
+    """``rclpy.init``, build the node, spin it until SIGINT / SIGTERM / SIGHUP (or ``done(node)``), clean up.
 
     The signals only set a flag: the spin loop stops at the end of its slice and the node is
     destroyed before the context shuts down, so no callback ever publishes on a dead context and
@@ -53,7 +56,7 @@ def run(make_node, args=None, done=None):
     that hangs past ``SHUTDOWN_DEADLINE_S`` ends the process with code 1 (see above).
     """
     stop = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    for sig in STOP_SIGNALS:
         signal.signal(sig, lambda *_: stop.append(True))
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
