@@ -110,3 +110,14 @@ def test_installed_launch_script_runs_the_installed_graph(install, tmp_path):
     assert len(lines) == 1 + 20 and lines[-1].startswith('1.9,')   # t < 2 s, as the runner
     assert (run / 'summary.png').is_file()
     assert f'executables from {install}/hexapod_hormone/lib/hexapod_hormone' in result.stdout
+
+
+def test_installed_launch_script_without_the_workspace_sourced_says_so(install, tmp_path):
+    """From an install, launch.sh has no checkout to set up: it used to run the installed setup.sh,
+    whose inputs are not installed, and fail with cat errors."""
+    env = {k: v for k, v in ros_env(new_domain()).items() if k not in ('AMENT_PREFIX_PATH', 'COLCON_PREFIX_PATH')}
+    result = subprocess.run([str(install / 'hexapod_hormone/share/hexapod_hormone/scripts/launch.sh'), '--duration', '2'],
+                            cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert "no hexapod_hormone executables found: source the workspace's install/setup.bash first" in result.stderr
+    assert not list(tmp_path.iterdir())
