@@ -183,8 +183,8 @@ ros=(--ros-args --params-file "$params")
 echo "launch.sh: $mechanism, $timing, duration ${duration}s, damage '${schedule:-none}', domain ${ROS_DOMAIN_ID:-0} -> $out"
 if [ "$use_ros2" = 1 ]; then echo "launch.sh: executables via ros2 run ($prefix)"; else echo "launch.sh: executables from $prefix"; fi
 rec_args=(--out "$record"); [ "$duration" != 0 ] && rec_args+=(--duration "$duration")
-command_of recorder
-"${cmd[@]}" "${rec_args[@]}" "${ros[@]}" 2>&1 >"$out/logs/recorder.log" &
+command_of recorder  # its status line to the terminal (stderr), its ROS log to logs/recorder.log
+RCUTILS_LOGGING_USE_STDOUT=1 "${cmd[@]}" "${rec_args[@]}" "${ros[@]}" 2>&1 >"$out/logs/recorder.log" &
 recorder=$!
 pids+=("$recorder") names+=(recorder)
 

@@ -219,6 +219,7 @@ def test_a_config_files_values_stand_and_the_default_damage_fits_a_short_run(tmp
     assert graph.wait(timeout=120) == 0, graph.output
     mechanism, damage, legs = ('ahm', '1:L1', ['L1']) if case == 'config file' else ('iahm', '1:R2,L3', ['R2', 'L3'])
     assert f"launch.sh: {mechanism}, lockstep, duration 2s, damage '{damage}'" in graph.output
+    assert 'recording to ' in graph.log('recorder') and 'until t = 2 s' in graph.log('recorder')
     config = load_config(tmp_path / 'run' / 'params.yaml')
     assert (config.mechanism, config.damage.schedule) == (mechanism, damage)
     record = load_record(tmp_path / 'run' / 'record.csv')

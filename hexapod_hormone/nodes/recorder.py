@@ -86,6 +86,7 @@ class Recorder(Node):
                 self._subscribe(kind, ifc.leg_topic(leg, name), f'{name}_{leg}')
             self.create_subscription(Bool, ifc.leg_topic(leg, 'enabled'),
                                      lambda m, i=i: self._on_enabled(i, m.data), ifc.LATCHED)
+        self.get_logger().info(f'recording to {path} ' + (f'until t = {duration:g} s' if duration else 'until stopped'))
 
     def _on_enabled(self, i, enabled):
         row = round(self.get_clock().now().nanoseconds * 1e-9 / self.dt)
