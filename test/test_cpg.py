@@ -102,19 +102,24 @@ def test_the_gland_gets_the_ctr_premotor_commands_not_the_angles():
     assert np.all(out.targets[:, 1] > 0.7)    # the angles (45..75 deg) the sim gets stay angles
 
 
-def test_pcpg_remembers_only_completed_phases_and_starts_from_the_nominal_lengths():
-    """MODEL.md §3: the down phase the PCPG starts in is cut short by the initial state; a left
-    leg's o1 = +1 ends it at step 1, and D_down must stay nominal (88), not become 1."""
+@pytest.mark.parametrize('first', [1.0, 0.0])
+def test_pcpg_remembers_only_completed_phases_and_starts_from_the_nominal_lengths(first):
+    """MODEL.md §3: the phase the PCPG starts in is cut short by the initial state, so D_up and
+    D_down stay nominal until a phase that began with a switch ends. A left leg's o1 starts at +1
+    (up: its first up phase, about 2 steps, once set D_up to 2), a right leg's at -1 (down: it
+    once set D_down to 1)."""
     config = CpgConfig()
     pcpg = Pcpg(config)
+    other = 1.0 - first
     lengths = []
-    for o1 in [1.0] * 5 + [0.0] * 10 + [1.0] * 2:
+    for o1 in [first] * 5 + [other] * 10 + [first] * 3 + [other]:
         pcpg.step((o1, 0.0))
         lengths.append((pcpg.length[+1][0], pcpg.length[-1][0]))
     nominal = (config.pcpg_initial_up, config.pcpg_initial_down)
-    assert lengths[:5] == [nominal] * 5                          # the first (cut) down phase is not kept
-    assert lengths[5] == (5, config.pcpg_initial_down)           # a whole up phase: 5 steps
-    assert lengths[15] == (5, 10)                                # then a whole down phase: 10 steps
+    assert lengths[:15] == [nominal] * 15                        # the first (cut) phase is not kept
+    whole = {+1: 10, -1: config.pcpg_initial_down} if first == 0.0 else {+1: config.pcpg_initial_up, -1: 10}
+    assert lengths[15] == (whole[+1], whole[-1])                 # then a whole phase of 10 steps
+    assert lengths[18] == ((whole[+1], 3) if first == 0.0 else (3, whole[-1]))   # and one of 3
     assert pcpg.length[+1][1] == config.pcpg_initial_up and pcpg.length[-1][1] == config.pcpg_initial_down
 
 

@@ -55,13 +55,14 @@ class Pcpg:
 
     set_k = +1 while o_k >= threshold; y_k = 2*up/D_up - 1 while up, -2*down/D_down + 1 while down,
     where D_up and D_down are the lengths of the last completed up and down phases. A completed
-    phase began and ended with a switch of set_k: the phase the PCPG starts in (down, at step 0)
-    is cut short by the initial state, so it leaves the nominal length in place (MODEL.md §3).
+    phase began and ended with a switch of set_k: the phase the PCPG starts in (up for a left leg's
+    o1, which starts at +1; down otherwise) is cut short by the initial state, so it leaves the
+    nominal length in place (MODEL.md §3).
     """
 
     def __init__(self, config):
         self.threshold = config.pcpg_threshold
-        self.state = [-1, -1]
+        self.state = [None, None]          # set by the first input, without a switch
         self.count = [0, 0]
         self.switched = [False, False]     # whether the current phase began with a switch
         self.length = {+1: [config.pcpg_initial_up] * 2, -1: [config.pcpg_initial_down] * 2}
@@ -71,7 +72,9 @@ class Pcpg:
         y = []
         for k in (0, 1):
             state = 1 if o[k] >= self.threshold else -1
-            if state != self.state[k]:
+            if self.state[k] is None:
+                self.state[k] = state
+            elif state != self.state[k]:
                 if self.switched[k]:
                     self.length[self.state[k]][k] = max(self.count[k], 1)
                 self.state[k], self.count[k], self.switched[k] = state, 0, True
