@@ -273,3 +273,30 @@ def test_a_cpg_nodes_accepted_mi_parameters_outlive_a_reset():
         node.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+def test_chain_samples_right_after_a_reset_were_sent_before_it_and_are_dropped():
+    """Taken for step 0 they put a CPG a step ahead, or left the gland waiting for the rest of a
+    stale step, and lock-step held at t = 0 for good."""
+    import time
+    from std_msgs.msg import Float64
+    from hexapod_hormone.nodes import interface as ifc
+    from hexapod_hormone.nodes.cpg_node import CpgNode
+    from hexapod_hormone.nodes.hormone_node import HormoneNode
+    rclpy.init(domain_id=new_domain())
+    try:
+        cpg, gland = CpgNode('L1'), HormoneNode()
+        cpg.first_clock.open = gland.first_clock.open = True
+        cpg._on_time_jump(None)
+        gland._on_time_jump(None)
+        cpg._on_concentration(Float64(data=0.5))
+        gland._on_contact(0, 5.0)
+        assert cpg.step is None and not gland.fresh_contact
+        time.sleep(ifc.RESET_SETTLE_S)
+        cpg._on_concentration(Float64(data=0.5))
+        gland._on_contact(0, 5.0)
+        assert cpg.step is not None and gland.fresh_contact == {0}
+        cpg.destroy_node()
+        gland.destroy_node()
+    finally:
+        rclpy.try_shutdown()

@@ -58,6 +58,13 @@ def parse_command(leg, msg):
 
 # A backward jump of /clock means the simulator was reset: the gland and the CPGs restart.
 BACKWARD_JUMP = JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1), on_clock_change=True)
+# After a reset the simulator publishes only /clock for RESET_GRACE_S, then step 0. Chain samples
+# that reach the gland or a CPG within RESET_SETTLE_S of the jump were sent before the reset (the
+# chain was mid-step): taken for step 0 they put the CPGs a step ahead, or left the gland waiting
+# for the rest of a stale step's commands, and lock-step held at t = 0 for good (seen once in a
+# loaded test run). So they are dropped.
+RESET_GRACE_S = 0.3
+RESET_SETTLE_S = 0.15
 
 
 # ``enabled`` (the damage injector's, latched) is read with depth 1 and transient local, so a late

@@ -29,7 +29,6 @@ from .entry import run
 from .params import ConfigParameters, StartupError
 
 WAIT_WARNING_S = 1.0      # hold this long before naming the missing legs
-RESET_GRACE_S = 0.3       # after a reset, let every node see the clock jump before step 0
 STARTUP_SETTLE_S = 0.5    # lock-step: once every chain endpoint exists, let observers match too
 MAX_STEPS_AHEAD = 100     # lock-step keeps a command stamped at most this many steps ahead
 
@@ -135,7 +134,7 @@ class SimNode(Node):
             return
         self.accepting = False
         self._publish_clock(obs.step)
-        self.grace_timer = self.create_timer(RESET_GRACE_S, self._end_grace, clock=self.steady)
+        self.grace_timer = self.create_timer(ifc.RESET_GRACE_S, self._end_grace, clock=self.steady)
 
     def _end_grace(self):
         self.destroy_timer(self.grace_timer)
