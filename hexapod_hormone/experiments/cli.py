@@ -109,7 +109,7 @@ def _run(args, specs, figures, report, runner):
     runs, left = runner.select_runs(runner.load_runs(args.out), specs)
     if left:
         print(f'experiments: left out of the summary: {len(left)} run(s) under {args.out} made with another '
-              f'duration or config (e.g. {left[0]["scenario"]}/{left[0]["mechanism"]}/seed_{left[0]["seed"]})',
+              f'duration or config (e.g. {report.run_name(left[0])})',
               file=sys.stderr)
     summary = report.write_summary(args.out, runs, left)
     made = [] if args.no_figures else figures.make_figures(args.out, runs, summary['scenarios'])
