@@ -97,7 +97,11 @@ command_of() {  # command_of EXE: sets the array cmd to the command that runs EX
   if [ "$use_ros2" = 1 ]; then cmd=(ros2 run hexapod_hormone "$1"); else cmd=("$prefix/$1"); fi
 }
 
-# Merge and check the parameters before anything is created: a refused value leaves nothing behind.
+# Merge and check the parameters before anything is created: a refused value, or a stop before the
+# nodes start, leaves nothing behind (the traps below replace these once the run folder exists).
+merged=""
+trap 'rm -f "$merged"' EXIT
+trap 'exit 130' INT; trap 'exit 143' TERM; trap 'exit 129' HUP
 merged="$(mktemp "${TMPDIR:-/tmp}/hexapod_params.XXXXXX")"
 args=(--write "$merged" --print mechanism,timing,gui,damage.schedule)
 [ -n "$config" ] && args+=(--config "$config")
@@ -105,10 +109,10 @@ for key in mechanism timing gui seed; do [ -n "${!key}" ] && args+=(--set "$key=
 if [ "$damage" = none ]; then args+=(--set "damage.schedule="); elif [ -n "$damage" ]; then args+=(--set "damage.schedule=$damage"); fi
 [ "$duration" != 0 ] && args+=(--duration "$duration")   # refuses damage after the end
 for s in "${sets[@]+"${sets[@]}"}"; do args+=(--set "$s"); done
-effective="$("$python" -m hexapod_hormone.core.config "${args[@]}")" || { rm -f "$merged"; exit 2; }
+effective="$("$python" -m hexapod_hormone.core.config "${args[@]}")" || exit 2
 read -r mechanism timing gui schedule <<< "$effective"  # the schedule last: it may hold spaces
 if [ "$gui" = true ] && [ "$(uname -s)" = Linux ] && [ -z "${DISPLAY:-}" ]; then
-  rm -f "$merged"; fail "gui: the PyBullet window needs an X display and DISPLAY is not set"
+  fail "gui: the PyBullet window needs an X display and DISPLAY is not set"
 fi
 out="${out:-$PWD/runs/$(date +%Y%m%d-%H%M%S)-$mechanism}"
 record="${record:-$out/record.csv}"
@@ -118,7 +122,7 @@ if [ -e "$record" ]; then problem="$record exists and a record is never overwrit
 elif [ -e "$params" ] || [ -e "$out/logs" ]; then problem="$out already holds a run (params.yaml, logs/): choose another --out"
 elif ! { mkdir -p "$(dirname "$record")" && mkdir -p "$out/logs"; }; then problem="cannot create $(dirname "$record") or $out"
 fi
-[ -z "$problem" ] || { rm -f "$merged"; fail "$problem"; }
+[ -z "$problem" ] || fail "$problem"
 mv "$merged" "$params"
 
 pids=() names=()

@@ -194,6 +194,28 @@ def test_a_refused_value_leaves_no_folder_behind(tmp_path, args):
     assert not list(tmp_path.iterdir())
 
 
+def test_a_stop_during_the_parameter_check_leaves_nothing_behind(tmp_path):
+    """Before the nodes start, a SIGTERM ended bash at once and left its merged parameters file in
+    TMPDIR."""
+    (tmp_path / 'tmp').mkdir()
+    env = {**ros_env(new_domain()), 'TMPDIR': str(tmp_path / 'tmp')}
+    proc = subprocess.Popen([str(ROOT / 'scripts' / 'launch.sh'), '--out', str(tmp_path / 'run')], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+
+    def checking():
+        out = subprocess.run(['pgrep', '-P', str(proc.pid), '-f', 'hexapod_hormone.core.config'],
+                             capture_output=True, text=True).stdout
+        return bool(out.split())
+    deadline = time.monotonic() + 30
+    while not checking() and time.monotonic() < deadline:   # it runs for about 0.3 s: look often
+        time.sleep(0.005)
+    assert proc.poll() is None, 'the parameter check was not seen running'
+    proc.send_signal(signal.SIGTERM)
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 143, out
+    assert not list((tmp_path / 'tmp').iterdir()) and not (tmp_path / 'run').exists(), out
+
+
 def test_an_out_that_holds_a_run_is_refused_and_left_as_it_was(tmp_path):
     (tmp_path / 'run' / 'logs').mkdir(parents=True)
     (tmp_path / 'run' / 'logs' / 'hexapod_sim.log').write_text('kept\n')
