@@ -300,3 +300,26 @@ def test_chain_samples_right_after_a_reset_were_sent_before_it_and_are_dropped()
         gland.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+def test_a_late_recorder_writes_a_scheduled_damage_from_its_step_whatever_the_order_of_the_samples(tmp_path):
+    """A recorder that joins at t = 9.5 s of a run with "9:R2" gets the history, then the latched
+    ``enabled`` samples in LEGS order: L1..R1 (no change) for the current row, R2's change for the
+    scheduled step 90. R2's change used to wait behind them and rows 9.0-9.4 said R2 enabled."""
+    import csv as csv_module
+    rclpy.init(args=['--ros-args', '-p', 'damage.schedule:=9:R2'], domain_id=new_domain())
+    try:
+        recorder = Recorder(str(tmp_path / 'late.csv'), None)
+        recorder.get_clock = lambda: types.SimpleNamespace(now=lambda: types.SimpleNamespace(nanoseconds=9_500_000_000))
+        for k in range(96):
+            recorder._on_sample('odom', (k * 0.1, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+            for key in recorder.keys[1:]:
+                recorder._on_sample(key, 0.0)
+        for i, leg in enumerate(('L1', 'L2', 'L3', 'R1', 'R2', 'R3')):
+            recorder._on_enabled(i, leg != 'R2')
+        recorder.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    rows = list(csv_module.DictReader(open(tmp_path / 'late.csv')))
+    assert [r['enabled_R2'] for r in rows[85:96]] == ['1.0'] * 5 + ['0.0'] * 6
+    assert {r['enabled_L1'] for r in rows} == {'1.0'}

@@ -18,6 +18,7 @@ recorder's clock then still reads the step before). The file is flushed every ro
 so an interrupted run keeps every step recorded so far.
 """
 import argparse
+import bisect
 import csv
 import math
 import sys
@@ -72,8 +73,8 @@ class Recorder(Node):
         self.latest = {key: 0.0 for key in self.keys}
         self.enabled = [True] * len(LEGS)
         self.heard = set()              # legs with an enabled sample
-        self.changes = deque()          # (first row, leg index, enabled)
-        self.written = 0
+        self.changes = []               # (first row's step, arrival number, leg index, enabled), sorted
+        self.arrivals = 0
         self.last_status = 0.0
         self.rates = deque()            # (wall s, sim s) of the status lines of the last RTF_WINDOW_S
         self.done = False
@@ -90,7 +91,10 @@ class Recorder(Node):
 
     def _on_enabled(self, i, enabled):
         row = round(self.get_clock().now().nanoseconds * 1e-9 / self.dt)
-        self.changes.append((self._scheduled_row(LEGS[i], enabled, row), i, enabled))
+        # kept in row order: a scheduled change placed back on its step must not wait behind a
+        # latched sample of another leg that arrived before it for a later row
+        bisect.insort(self.changes, (self._scheduled_row(LEGS[i], enabled, row), self.arrivals, i, enabled))
+        self.arrivals += 1
         self.heard.add(i)
         self._drain()
 
@@ -149,10 +153,10 @@ class Recorder(Node):
             self.done = True
             self._status(t, position, rpy)
             return
-        while self.changes and self.changes[0][0] <= self.written:
-            _, i, enabled = self.changes.popleft()
+        step = round(t / self.dt)       # the row's own step (not a count of rows written)
+        while self.changes and self.changes[0][0] <= step:
+            _, _, i, enabled = self.changes.pop(0)
             self.enabled[i] = enabled
-        self.written += 1
         per_leg = {name: [v[f'{name}_{leg}'] for leg in LEGS] for name, _ in PER_LEG}
         self.writer.writerow(make_row(t, position, rpy, v['concentration'], v['stimulus'], v['binding'],
                                       per_leg['frequency_input'], per_leg['foot_contact'], per_leg['receptor'],
