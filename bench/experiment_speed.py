@@ -6,7 +6,8 @@
 
 1. Overhead. One world on one physics client; the run is cut into chunks that alternate (A R B A R B):
    A = raw physics, the controller's targets set as motor commands untimed, then only the
-   ``stepSimulation`` calls of one control step timed; R = the same plus, after every physics
+   ``stepSimulation`` calls of one control step timed (the foot contacts the controller needs are
+   read in between, untimed, so that A and R walk the same gait as B); R = the same plus, after every physics
    step, the two readouts the model needs (``getContactPoints`` for the foot contact averaged
    over the control step, MODEL.md §4; ``getJointStates`` for the joint power of the cost of
    transport), timed; B = one full closed-loop step (controller: CPGs + receptors + gland;
@@ -41,26 +42,42 @@ from hexapod_hormone.experiments.scenarios import NOISE, build_runs  # noqa: E40
 FULL_DURATION = 300.0
 
 
+def _add_foot_contacts(world, contacts):
+    """Add this physics step's foot normal forces into ``contacts``, as World._advance does."""
+    for c in p.getContactPoints(world.robot, world.plane, physicsClientId=world.client):
+        k = world._foot_slot.get(c[3])
+        if k is not None:
+            contacts[k] += c[9]
+
+
 def _physics_chunk(loop, steps, readouts):
     """Seconds of ``steps`` control steps of bare physics (A), or of physics and the per-physics-step
-    readouts (R), under the controller's targets (set untimed)."""
+    readouts (R), under the controller's targets (set untimed). The foot contacts are read after
+    every physics step in both (untimed in A) and handed to the controller as World.step would, so
+    that A and R walk the closed loop's gait."""
     world = loop.world
-    cid, robot, index, plane = world.client, world.robot, world._joint_index, world.plane
+    cid, robot, index = world.client, world.robot, world._joint_index
     forces = world.max_force.tolist()
+    substeps = world.config.sim.substeps
     elapsed = 0.0
     for _ in range(steps):
         out = loop.controller.step(loop.observation.contacts, loop.enabled)
         command = [float(a) for a in out.targets.ravel()] + [0.0]
         p.setJointMotorControlArray(robot, index, p.POSITION_CONTROL, targetPositions=command,
                                     forces=forces, physicsClientId=cid)
-        t0 = time.perf_counter()
-        for _ in range(world.config.sim.substeps):
+        contacts = [0.0] * len(world._foot_links)
+        for _ in range(substeps):
+            t0 = time.perf_counter()
             p.stepSimulation(physicsClientId=cid)
             if readouts:
-                p.getContactPoints(robot, plane, physicsClientId=cid)
+                _add_foot_contacts(world, contacts)
                 p.getJointStates(robot, index, physicsClientId=cid)
-        elapsed += time.perf_counter() - t0
-        loop.observation = world.observe()                      # untimed: keep the loop going
+            elapsed += time.perf_counter() - t0
+            if not readouts:
+                _add_foot_contacts(world, contacts)             # untimed in A
+        world._contacts = np.array(contacts) / substeps         # untimed: keep the loop going
+        world._step += 1
+        loop.observation = world.observe()
     return elapsed
 
 
@@ -97,8 +114,10 @@ def all_wall_time(duration, mechanisms, jobs):
     specs = build_runs('all', mechanisms, duration=duration, damage_at=min(90.0, duration / 2))
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
-        run_specs(specs, out, jobs, progress=False)
+        _, _, failed = run_specs(specs, out, jobs, progress=False)
         wall = time.perf_counter() - t0
+        if failed:      # a run that fails early would make "all" look faster than it is
+            raise RuntimeError(f'{len(failed)} of {len(specs)} runs failed, e.g. {failed[0][0]}: {failed[0][1]}')
         per_run = [json.loads(f.read_text())['wall_time'] for f in Path(out).rglob('seed_*.json')]
     return wall, len(specs), per_run
 
