@@ -63,8 +63,9 @@ def graph_run(out, seconds, timing):
     graph = Graph(out, '--duration', str(seconds), '--damage', 'none', '--timing', timing,
                   domain=int(os.environ.get('ROS_DOMAIN_ID', '0')) + (7 if timing == 'lockstep' else 8))
     record, peak, polls, first, last, last_row = out / 'record.csv', 0.0, 0, None, None, (0.0, None)
-    probe = Probe(graph.domain)
+    probe = None
     try:
+        probe = Probe(graph.domain)
         while graph.proc.poll() is None:
             t = sim_seconds(record)
             if t > last_row[0]:
@@ -78,8 +79,12 @@ def graph_run(out, seconds, timing):
                 peak = max(peak, rss_mb(graph.children()))
             polls += 1
             time.sleep(0.05)
+    except BaseException:   # launch.sh runs in its own session: a Ctrl-C here does not reach it
+        graph.kill()
+        raise
     finally:
-        probe.close()
+        if probe is not None:
+            probe.close()
     graph.wait(timeout=30)
     if last is None:
         raise RuntimeError(f'{timing} graph: no /clock sample near the end of the record; see {out}/logs')
@@ -111,11 +116,12 @@ def nine_nodes(seconds, domain):
     params = str(ROOT / 'config' / 'hexapod.yaml')
     commands = [['sim_node'], *[['cpg_node', '-p', f'leg:={leg}'] for leg in ('L1', 'L2', 'L3', 'R1', 'R2', 'R3')],
                 ['hormone_node'], ['damage_injector']]
-    procs = [subprocess.Popen([str(EXECUTABLES / c[0]), '--ros-args', '--params-file', params, *c[1:]],
-                              env=ros_env(domain), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-             for c in commands]
-    probe = Probe(domain)
+    procs, probe = [], None
     try:
+        for c in commands:
+            procs.append(subprocess.Popen([str(EXECUTABLES / c[0]), '--ros-args', '--params-file', params, *c[1:]],
+                                          env=ros_env(domain), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        probe = Probe(domain)
         wall0, sim0 = clock_sample(probe, after=1.0)
         wall1, sim1 = wall0, sim0
         while sim1 < sim0 + seconds:  # sleep towards the end at the rate seen so far, then look
@@ -125,11 +131,16 @@ def nine_nodes(seconds, domain):
         rtf = (sim1 - sim0) / (wall1 - wall0)
         peak = rss_mb([p.pid for p in procs])
     finally:
-        probe.close()
+        if probe is not None:
+            probe.close()
         for p in procs:
             p.terminate()
         for p in procs:
-            p.wait(timeout=10)
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
     return rtf, peak
 
 
@@ -149,7 +160,8 @@ def main():
         in_process = (time.perf_counter() - start) / options.seconds
         loop.close()
         _, _, _, rt_peak, rt_graph = graph_run(Path(tmp) / 'realtime', options.realtime_seconds, 'realtime')
-        late = re.search(r'tick lateness over (\d+) ticks: p50 ([\d.]+) ms, p99 ([\d.]+) ms, max ([\d.]+) ms',
+        late = re.search(r'tick lateness over (\d+) ticks: p50 ([\d.]+) ms, p99 ([\d.]+) ms, max ([\d.]+) ms; '
+                         r'(\d+) periods missed',
                          rt_graph.log('hexapod_sim'))
     print(f'lock-step, nine nodes:      {options.seconds:.0f} s sim, RTF {nine_rtf:.1f} (target >= 10, aim 20)')
     print(f'lock-step, launch.sh graph: RTF {graph_rtf:.1f} (nine nodes + recorder, /clock from the first recorded row '
@@ -159,7 +171,7 @@ def main():
           f'{(1 / nine_rtf) / in_process:.2f}')
     if late:
         print(f'real-time ticks:   {late[1]} ticks, lateness p50 {late[2]} ms, p99 {late[3]} ms, '
-              f'max {late[4]} ms (target p99 <= 5 ms)')
+              f'max {late[4]} ms (target p99 <= 5 ms); {late[5]} periods missed (a stall longer than a period)')
     else:
         print('real-time ticks:   lateness summary not found in the sim log')
     print(f'memory:            total RSS of the nine nodes {nine_rss:.0f} MB (target <= 1536); '

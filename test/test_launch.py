@@ -324,12 +324,14 @@ def test_lockstep_graph_run_equals_the_in_process_run(tmp_path):
 def test_realtime_mode_follows_the_wall_clock(tmp_path):
     graph = Graph(tmp_path / 'run', '--duration', '4', '--timing', 'realtime', '--damage', 'none')
     assert graph.wait(timeout=60) == 0, graph.output
-    # the sim's own account: lateness of each tick against the schedule start + k * 0.1 s
-    late = re.search(r'tick lateness over (\d+) ticks: p50 ([-\d.]+) ms, p99 ([-\d.]+) ms',
-                     graph.log('hexapod_sim'))
+    # the sim's own account, from the first tick with all six commands: lateness of each tick
+    # against its period, and the periods the timer skipped (a stall longer than a period)
+    late = re.search(r'tick lateness over (\d+) ticks: p50 ([-\d.]+) ms, p99 ([-\d.]+) ms, max [-\d.]+ ms; '
+                     r'(\d+) periods missed', graph.log('hexapod_sim'))
     assert late, graph.log('hexapod_sim')
-    ticks, p50 = int(late[1]), float(late[2])
+    ticks, p50, missed = int(late[1]), float(late[2]), int(late[4])
     assert ticks >= 35 and abs(p50) < 20.0  # 10 Hz on the wall clock; lock-step would not tick at all
+    assert 0 <= missed < ticks
     record = load_record(tmp_path / 'run' / 'record.csv')
     assert len(record['t']) == 40
     assert record['H_C'].max() > 0.05 and np.ptp(record['x']) > 0.01  # the gland and CPGs took part

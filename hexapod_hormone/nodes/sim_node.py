@@ -9,6 +9,7 @@ the damage injector's ``enabled`` samples have made that change, so the damage l
 that step, as in the in-process runner. Real-time: a steady timer steps every control period with
 the latest commands.
 """
+import math
 import time
 
 import numpy as np
@@ -62,6 +63,7 @@ class SimNode(Node):
         self.paused = False
         self.accepting = False
         self.lateness = []
+        self.tick_origin, self.ticks, self.missed = None, 0, 0   # real time: see _measure_tick
         self.damage = DamageHold(config.damage.schedule, self.lockstep)
         self._create_interfaces()
         self.get_logger().info(f'{config.timing} mode, {config.mechanism}, physics dt '
@@ -200,10 +202,23 @@ class SimNode(Node):
         return None
 
     def _on_tick(self):
-        # lateness of this call against the timer's own schedule (it skips missed periods)
-        self.lateness.append(self.dt - self.tick.time_until_next_call() * 1e-9)
+        self._measure_tick()
         if not self.paused and self.accepting:
             self._step()
+
+    def _measure_tick(self):
+        """Lateness of this call against the timer's own period, and how many periods the timer
+        skipped since the first measured tick (rcl skips missed periods, so a stall longer than a
+        period shows as missed periods, not as lateness). Measured from the first step that has all
+        six commands, so the start-up, while the other nodes still start, does not count."""
+        late = self.dt - self.tick.time_until_next_call() * 1e-9
+        if self.tick_origin is None:
+            if len(self.arrived) < len(LEGS):
+                return
+            self.tick_origin, self.ticks = time.monotonic() - late, 0
+        self.lateness.append(late)
+        self.missed = math.floor((time.monotonic() - self.tick_origin) / self.dt) - self.ticks
+        self.ticks += 1
 
     def _on_watchdog(self):
         if self.paused:
@@ -319,12 +334,12 @@ class SimNode(Node):
         return response
 
     def lateness_summary(self):
-        """p50 / p99 / max real-time tick lateness in ms (real-time mode)."""
+        """p50 / p99 / max real-time tick lateness in ms and the periods missed (real-time mode)."""
         if not self.lateness:
-            return 'no real-time ticks'
-        late = np.array(self.lateness[1:] or self.lateness) * 1e3
+            return 'no real-time ticks with all six commands'
+        late = np.array(self.lateness) * 1e3
         return (f'tick lateness over {late.size} ticks: p50 {np.percentile(late, 50):.2f} ms, '
-                f'p99 {np.percentile(late, 99):.2f} ms, max {late.max():.2f} ms')
+                f'p99 {np.percentile(late, 99):.2f} ms, max {late.max():.2f} ms; {self.missed} periods missed')
 
     def destroy_node(self):
         if not self.lockstep:
