@@ -4,7 +4,8 @@
                                      [--all-durations 5,10] [--all-mechanisms ahm,iahm] [--jobs N]
                                      [--from-results results]
 
-1. Overhead. One world on one physics client; the run is cut into chunks that alternate (A R B A R B):
+1. Overhead. One world on one physics client; the run is cut into triples of chunks A, R, B (each
+   triple in a seeded random order):
    A = raw physics, the controller's targets set as motor commands untimed, then only the
    ``stepSimulation`` calls of one control step timed (the foot contacts the controller needs are
    read in between, untimed, so that A and R walk the same gait as B); R = the same plus, after every physics
@@ -89,18 +90,23 @@ def overhead(mechanism, seconds, chunk):
     recording = Recording(config.control_period, loop.world.mass)
     per_chunk = max(1, round(chunk / config.control_period))
     chunks = max(1, round(seconds / config.control_period / per_chunk))
-    raw = readout = closed = 0.0
+    def closed_chunk():
+        t0 = time.perf_counter()
+        for _ in range(per_chunk):                                  # B: full closed-loop step
+            obs, out, enabled = loop.step()
+            recording.rows.append(record_row(obs, out, enabled))
+            recording.power.append(loop.observation.power)
+        return time.perf_counter() - t0
+
+    methods = {'A': lambda: _physics_chunk(loop, per_chunk, readouts=False),
+               'R': lambda: _physics_chunk(loop, per_chunk, readouts=True), 'B': closed_chunk}
+    order = np.random.default_rng(0)   # each triple in a shuffled order: a fixed A R B cycle lines up
+    raw = readout = closed = 0.0       # with the gait's period and samples its phases unevenly
     ratios = []
     try:
         for _ in range(chunks):
-            a = _physics_chunk(loop, per_chunk, readouts=False)
-            r = _physics_chunk(loop, per_chunk, readouts=True)
-            t0 = time.perf_counter()
-            for _ in range(per_chunk):                                  # B: full closed-loop step
-                obs, out, enabled = loop.step()
-                recording.rows.append(record_row(obs, out, enabled))
-                recording.power.append(loop.observation.power)
-            b = time.perf_counter() - t0
+            took = {name: methods[name]() for name in order.permutation(list(methods))}
+            a, r, b = took['A'], took['R'], took['B']
             raw, readout, closed = raw + a, readout + r, closed + b
             ratios.append((b / a, r / a))
     finally:

@@ -48,10 +48,10 @@ def sim_seconds(record):
     try:
         with open(record, 'rb') as f:
             f.seek(max(f.seek(0, os.SEEK_END) - 2048, 0))
-            lines = f.read().decode(errors='replace').splitlines()
+            lines = f.read().decode(errors='replace').split('\n')
     except FileNotFoundError:
         return 0.0
-    rows = [line for line in lines[:-1] if line[:1].isdigit()]   # the last line may be half written
+    rows = [line for line in lines[:-1] if line[:1].isdigit()]   # what follows the last newline may be half written
     return float(rows[-1].split(',')[0]) if rows else 0.0
 
 
