@@ -352,9 +352,9 @@ def chain_without_injector(folder, schedule):
 
 def test_the_held_step_of_a_scheduled_damage_repeats_its_clock_for_an_injector_that_joins_late(tmp_path):
     """/clock is volatile: an injector whose subscription matched after the simulator published the
-    scheduled step (here t = 20 s) learns the step from the /clock the simulator repeats while it holds
+    scheduled step (here t = 40 s: late enough that this test's own reader has matched /clock before it) learns the step from the /clock the simulator repeats while it holds
     (there is no injector here, so the hold lasts its 2 s)."""
-    domain, logs, procs = chain_without_injector(tmp_path, '20:R2')
+    domain, logs, procs = chain_without_injector(tmp_path, '40:R2')
     probe = Probe(domain)
     clock = []   # (arrival, sim time)
 
@@ -363,10 +363,10 @@ def test_the_held_step_of_a_scheduled_damage_repeats_its_clock_for_an_injector_t
     probe.node.create_subscription(Clock, '/clock', on_clock, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
     try:
         # the hold ends after 2 s (no injector here) and the run goes on
-        assert probe.spin_until(lambda: clock and clock[-1][1] > 20.05, timeout=60), logs[0].read_text()
-        assert clock[0][1] < 20.0                    # this reader matched before the hold
-        held = [arrival for arrival, t in clock if t == 20.0]
-        held = [arrival for arrival in held if arrival <= held[0] + 2.0]   # the first 2 s of t = 20
+        assert probe.spin_until(lambda: clock and clock[-1][1] > 40.05, timeout=60), logs[0].read_text()
+        assert clock[0][1] < 40.0                    # this reader matched before the hold
+        held = [arrival for arrival, t in clock if t == 40.0]
+        held = [arrival for arrival in held if arrival <= held[0] + 2.0]   # the first 2 s of t = 40
         # repeated every 0.25 s while the step is held; without, the 2 s hold is one gap between
         # the /clock at its start and the one at its end
         gaps = np.diff(held)
