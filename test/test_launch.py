@@ -352,8 +352,9 @@ def chain_without_injector(folder, schedule):
 
 def test_the_held_step_of_a_scheduled_damage_repeats_its_clock_for_an_injector_that_joins_late(tmp_path):
     """/clock is volatile: an injector whose subscription matched after the simulator published the
-    scheduled step (here t = 40 s: late enough that this test's own reader has matched /clock before it) learns the step from the /clock the simulator repeats while it holds
-    (there is no injector here, so the hold lasts its 2 s)."""
+    scheduled step learns the step from the /clock the simulator repeats while it holds (there is no
+    injector here, so the hold lasts its 2 s). The step, t = 40 s, comes late enough for this test's
+    own reader to have matched /clock before it (at 13x the sim once reached 20 s first)."""
     domain, logs, procs = chain_without_injector(tmp_path, '40:R2')
     probe = Probe(domain)
     clock = []   # (arrival, sim time)
