@@ -105,11 +105,10 @@ def conflicts(specs, out):
     return found
 
 
-def _variant(doc):
+def _variant(duration, config):
     """What the runs of one scenario x mechanism share to be summarised together: the duration and
     the config apart from the seed."""
-    config = {k: v for k, v in (doc.get('config') or {}).items() if k != 'seed'}
-    return doc.get('duration'), json.dumps(config, sort_keys=True)
+    return duration, json.dumps({k: v for k, v in (config or {}).items() if k != 'seed'}, sort_keys=True)
 
 
 def select_runs(docs, specs):
@@ -117,16 +116,14 @@ def select_runs(docs, specs):
     (summarised, left out). Each scenario x mechanism is summarised over the runs of one duration and
     config (any seed): the specs' where ``specs`` ran that group, else the one most of its runs
     share (on a tie, the lowest seed's)."""
-    current = {(s.scenario, s.mechanism): s for s in specs}
     groups = {}
     for doc in docs:
-        groups.setdefault((doc['scenario'], doc['mechanism']), []).append(_variant(doc))
+        groups.setdefault((doc['scenario'], doc['mechanism']), []).append(_variant(doc.get('duration'), doc.get('config')))
     reference = {key: Counter(variants).most_common(1)[0][0] for key, variants in groups.items()}
+    reference.update({(s.scenario, s.mechanism): _variant(s.duration, s.config) for s in specs})
     kept, left = [], []
     for doc in docs:
-        key = (doc['scenario'], doc['mechanism'])
-        spec = current.get(key)
-        same = set(differences(doc, spec)) <= {'seed'} if spec else _variant(doc) == reference[key]
+        same = _variant(doc.get('duration'), doc.get('config')) == reference[(doc['scenario'], doc['mechanism'])]
         (kept if same else left).append(doc)
     return kept, left
 
