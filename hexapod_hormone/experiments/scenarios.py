@@ -173,8 +173,8 @@ def build_runs(command, mechanisms, repeats=None, duration=DEFAULT_DURATION, dam
                                  'damage.schedule': damage_schedule(scenario, damage_at)}
                     config = base.replace(overrides)
                     check_timing(duration, damage_at, config.control_period, scenario.damaged)
-                    if display_problem(config):
-                        raise ValueError(display_problem(config))
+                    if problem := display_problem(config):
+                        raise ValueError(problem)
                     runs.append(RunSpec(out_name, name, mechanism, k, float(duration),
                                         float(damage_at) if scenario.damaged else None,
                                         scenario.damaged_legs, config.to_flat()))

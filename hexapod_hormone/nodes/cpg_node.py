@@ -7,7 +7,6 @@ it from ``/clock`` and acts on the newest latched concentration sample (first_cl
 clock jump (simulator reset) restarts the leg.
 """
 import math
-import time
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
@@ -43,7 +42,7 @@ class CpgNode(Node):
         self.receptor_pub = self.create_publisher(Bool, ifc.leg_topic(leg, 'receptor'), ifc.HISTORY)
         self.create_subscription(Float64, ifc.CONCENTRATION, self._on_concentration, ifc.CHAIN_IN)
         self.pending = None        # the newest concentration sample before the first step
-        self.settle_until = 0.0    # monotonic s: samples before it were sent before a reset
+        self.settle = ifc.ResetSettle()   # samples just after a reset were sent before it
         self.first_clock = FirstClock(self, self.params.config.control_period, self._on_first_step)
         self.jump = self.get_clock().create_jump_callback(ifc.BACKWARD_JUMP, post_callback=self._on_time_jump)
         self.get_logger().info(f'{leg}: {self.params.config.mechanism}, receptor schedule '
@@ -56,7 +55,7 @@ class CpgNode(Node):
     def _on_time_jump(self, jump):
         self.controller.reset()
         self.step = None
-        self.settle_until = time.monotonic() + ifc.RESET_SETTLE_S   # drop what was sent before it
+        self.settle.start()
 
     def _on_first_step(self):
         if self.step is None:
@@ -73,7 +72,7 @@ class CpgNode(Node):
             self.pending = msg
             self.first_clock.sample()
             return
-        if time.monotonic() < self.settle_until:
+        if self.settle.active():
             return
         if self.step is None:  # after a reset
             self.step = round(self.get_clock().now().nanoseconds * 1e-9 / self.params.config.control_period)

@@ -7,7 +7,6 @@ changes the disabled legs waits for their ``enabled`` samples (damage_hold). A b
 (simulator reset) restarts it.
 """
 import math
-import time
 
 import numpy as np
 from rclpy.clock import Clock, ClockType
@@ -44,7 +43,7 @@ class HormoneNode(Node):
         self.enabled = np.ones(n, dtype=bool)
         self.damage = DamageHold(config.damage.schedule, self.lockstep)
         self.step = None           # the control step of the next update (first_clock)
-        self.settle_until = 0.0    # monotonic s: samples before it were sent before a reset
+        self.settle = ifc.ResetSettle()   # samples just after a reset were sent before it
         self._clear()
         self.pubs = {name: self.create_publisher(Float64, topic, ifc.HISTORY) for name, topic in
                      (('concentration', ifc.CONCENTRATION), ('stimulus', ifc.STIMULUS), ('binding', ifc.BINDING))}
@@ -76,11 +75,11 @@ class HormoneNode(Node):
         self.gland.reset()
         self.damage.reset()
         self._clear()
-        self.settle_until = time.monotonic() + ifc.RESET_SETTLE_S   # drop what was sent before it
+        self.settle.start()
         self.step = round(self.get_clock().now().nanoseconds * 1e-9 / self.params.config.control_period)
 
     def _on_contact(self, i, value):
-        if time.monotonic() < self.settle_until:
+        if self.settle.active():
             return
         if not math.isfinite(value):
             self.get_logger().warn(f'ignored non-finite foot_contact of {LEGS[i]}: {value}',
@@ -91,7 +90,7 @@ class HormoneNode(Node):
         self._maybe_update()
 
     def _on_command(self, i, leg, msg):
-        if time.monotonic() < self.settle_until:
+        if self.settle.active():
             return
         try:
             angle = ifc.parse_command(leg, msg)[1]
@@ -104,7 +103,7 @@ class HormoneNode(Node):
         self._maybe_update()
 
     def _on_receptor(self, i, bound):
-        if time.monotonic() < self.settle_until:
+        if self.settle.active():
             return
         self.receptors[i] = bound
         self.fresh_receptor.add(i)

@@ -1,4 +1,6 @@
 """Topic, service and node names and QoS of the public interface (INTERFACE.md), in one place."""
+import time
+
 import numpy as np
 from builtin_interfaces.msg import Time
 from rclpy.clock import JumpThreshold
@@ -65,6 +67,19 @@ BACKWARD_JUMP = JumpThreshold(min_forward=None, min_backward=Duration(nanosecond
 # loaded test run). So they are dropped.
 RESET_GRACE_S = 0.3
 RESET_SETTLE_S = 0.15
+
+
+class ResetSettle:
+    """The RESET_SETTLE_S after a backward clock jump, in which a chain node drops chain samples."""
+
+    def __init__(self):
+        self.until = 0.0
+
+    def start(self):
+        self.until = time.monotonic() + RESET_SETTLE_S
+
+    def active(self):
+        return time.monotonic() < self.until
 
 
 # ``enabled`` (the damage injector's, latched) is read with depth 1 and transient local, so a late

@@ -50,8 +50,8 @@ class SimNode(Node):
         config = self.params.config
         from ..sim.display import display_problem
         from ..sim.world import World
-        if display_problem(config):
-            raise StartupError(display_problem(config))
+        if problem := display_problem(config):
+            raise StartupError(problem)
         self.world = World(config, measure_power=False)  # no topic carries the joint power
         self.lockstep = config.timing == 'lockstep'
         self.dt = config.control_period
@@ -215,7 +215,7 @@ class SimNode(Node):
         if self.tick_origin is None:
             if len(self.arrived) < len(LEGS):
                 return
-            self.tick_origin, self.ticks = time.monotonic() - late, 0
+            self.tick_origin = time.monotonic() - late
         self.lateness.append(late)
         self.missed = math.floor((time.monotonic() - self.tick_origin) / self.dt) - self.ticks
         self.ticks += 1

@@ -87,8 +87,8 @@ class World:
         self._dt = config.physics_dt
         self._substeps = sim.substeps
         gui = config.gui
-        if display_problem(config):
-            raise RuntimeError(display_problem(config))
+        if problem := display_problem(config):
+            raise RuntimeError(problem)
         self._client = p.connect(p.GUI if gui else p.DIRECT)
         if self._client < 0:
             raise RuntimeError('cannot connect to the PyBullet physics server')
