@@ -59,13 +59,14 @@ def _physics_chunk(loop, steps, readouts):
     world = loop.world
     cid, robot, index = world.client, world.robot, world._joint_index
     forces = world.max_force.tolist()
+    gains = [world.config.position_gain] * len(index)
     substeps = world.config.sim.substeps
     elapsed = 0.0
     for _ in range(steps):
         out = loop.controller.step(loop.observation.contacts, loop.enabled)
         command = [float(a) for a in out.targets.ravel()] + [0.0]
         p.setJointMotorControlArray(robot, index, p.POSITION_CONTROL, targetPositions=command,
-                                    forces=forces, physicsClientId=cid)
+                                    forces=forces, positionGains=gains, physicsClientId=cid)
         contacts = [0.0] * len(world._foot_links)
         for _ in range(substeps):
             t0 = time.perf_counter()

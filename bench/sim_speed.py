@@ -58,6 +58,7 @@ def main(argv=None):
         cpgs = [LegCpg(leg, config.cpg, tripod=True) for leg in LEGS]
         cid, robot, index = world.client, world.robot, world._joint_index
         forces = world.max_force.tolist()
+        gains = [world.config.position_gain] * len(index)
         raw = 0.0
         wrapped = {True: 0.0, False: 0.0}        # by measure_power
         x0 = world.observe().position[0]
@@ -66,7 +67,7 @@ def main(argv=None):
                 targets = [c.step(args.mi) for c in cpgs]
                 command = [float(a) for row in targets for a in row] + [0.0]
                 p.setJointMotorControlArray(robot, index, p.POSITION_CONTROL, targetPositions=command,
-                                            forces=forces, physicsClientId=cid)
+                                            forces=forces, positionGains=gains, physicsClientId=cid)
                 t0 = time.perf_counter()
                 for _ in range(sim.substeps):
                     p.stepSimulation(physicsClientId=cid)

@@ -38,6 +38,8 @@
     sim:
       substeps: 24
       solver_iterations: 50
+      servo_rate: 24.0         # 1/s: motors drive the joint at this rate x position error (PyBullet
+                               # positionGain = rate x physics step: 0.1 at 1/240 s, its default)
       foot_friction: 1.5
       ground_friction: 1.0
       foot_stiffness: 30000.0  # N/m, soft rubber feet (0 = rigid contact)

@@ -29,6 +29,9 @@ def test_shipped_yaml_lists_every_parameter_exactly_once():
     ('damage.schedule', '90:R2;80:L3', r'must be finite, >= 0 and increasing'),
     ('damage.schedule', 'R2', r'is not of the form "T:LEGS"'),
     ('hormone.mi_min', 0.5, r'mi_min 0.5 must not exceed hormone.mi_max 0.19'),
+    ('sim.servo_rate', 241.0, r'sim.servo_rate 241.0 x physics step 0.00416667 s = 1.00417: a motor cannot '
+                              r'close more than its whole position error in one physics step \(at most 240 1/s'),
+    ('sim.servo_rate', 0.0, r'sim.servo_rate: 0.0 is out of range'),
     ('no.such_key', 1, r"unknown config key 'no.such_key'"),
 ])
 def test_bad_value_is_refused_with_a_message_naming_key_and_value(key, value, message):
@@ -95,8 +98,16 @@ def test_schedule_parses_into_times_and_canonical_leg_order():
     assert parse_schedule('90:R2,L3; 200:') == [(90.0, ('L3', 'R2')), (200.0, ())]
 
 
+@pytest.mark.parametrize('substeps, rate, gain', [(24, 24.0, 0.1), (48, 24.0, 0.05), (12, 24.0, 0.2),
+                                                  (48, 48.0, 0.1), (1, 10.0, 1.0)])
+def test_the_motors_position_gain_is_the_servo_rate_times_the_physics_step(substeps, rate, gain):
+    config = Config().replace({'sim.substeps': substeps, 'sim.servo_rate': rate})
+    assert config.position_gain == pytest.approx(gain, rel=1e-12)
+
+
 def test_derived_values():
     config = Config(mechanism='ahm')
     assert config.physics_dt == pytest.approx(0.1 / 24)
+    assert config.position_gain == 0.1      # exactly PyBullet's default gain, so 1/240 s runs are unchanged
     assert config.receptor_schedule == 'always'
     assert Config(mechanism='iahm').receptor_schedule == 'round_robin'

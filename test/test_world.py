@@ -84,6 +84,31 @@ def test_motor_velocity_is_limited(fresh):
     assert np.abs(velocities).max() < 10.47 * 1.05
 
 
+def _lift_response(substeps, servo_rate):
+    """R1's CTr angle (rad) one control step after it is commanded from stance to the lifted posture."""
+    config = Config().replace({'sim.substeps': substeps, 'sim.servo_rate': servo_rate})
+    with World(config) as world:
+        world.step(STANCE)
+        world.set_disabled(['R1'], 'lifted')
+        return world.step(STANCE).joint_positions[list(ALL_JOINTS).index('R1_CTr')]
+
+
+@pytest.mark.parametrize('substeps', [48, 96])
+def test_the_servo_response_in_seconds_does_not_depend_on_the_physics_step(substeps):
+    """PyBullet's position gain acts per physics step (target velocity = gain x error / step), so a
+    fixed gain made the servos 2x stiffer at a 2x finer step. ``sim.servo_rate`` fixes the rate in
+    1/s instead. Measured: 1.266 rad at 24 substeps, 1.264 at 48 and 1.262 at 96 with the rate
+    held; 1.303 at 48 with the gain held (rate 48 1/s), 1.157 at 24 with the rate halved."""
+    reference = _lift_response(24, 24.0)
+    assert 1.2 < reference < 1.3                     # from 0.785 (stance) towards 1.309 (lifted)
+    assert abs(_lift_response(substeps, 24.0) - reference) < 0.01
+    assert abs(_lift_response(substeps, 24.0 * substeps / 24) - reference) > 0.03   # gain 0.1 held
+
+
+def test_a_slower_servo_lags_more():
+    assert _lift_response(24, 12.0) < _lift_response(24, 24.0) - 0.05
+
+
 @pytest.mark.parametrize('leg', LEGS)
 def test_lifted_leg_loses_contact_within_1_s_and_regains_it_when_restored(fresh, leg):
     k = LEGS.index(leg)

@@ -77,6 +77,10 @@ class SimConfig:
 
     substeps: int = _f(24, 'physics steps per control step (24 at 0.1 s = 1/240 s)', 1, 1000)
     solver_iterations: int = _f(50, 'PyBullet constraint solver iterations', 1, 1000)
+    servo_rate: float = _f(24.0, 'rate (1/s) at which a joint motor closes its position error: it drives '
+                           'the joint at servo_rate x error, up to the servo speed limit (PyBullet '
+                           'positionGain = servo_rate x physics step; 24 = PyBullet\'s default gain 0.1 at '
+                           '1/240 s)', 0.1, 10000.0)
     foot_friction: float = _f(1.5, 'lateral friction of the rubber feet', 0.0, 10.0)
     ground_friction: float = _f(1.0, 'lateral friction of the ground plane', 0.0, 10.0)
     foot_stiffness: float = _f(3.0e4, 'foot-ground contact stiffness (rubber feet, N/m); 0 = rigid contact',
@@ -123,6 +127,12 @@ class Config:
     def physics_dt(self):
         """Physics step (s) = control period / substeps."""
         return self.control_period / self.sim.substeps
+
+    @property
+    def position_gain(self):
+        """PyBullet's per-physics-step position gain of the joint motors = servo_rate x physics_dt,
+        so the servo's time constant (1 / servo_rate) does not change with the physics step."""
+        return self.sim.servo_rate * self.physics_dt
 
     @property
     def receptor_schedule(self):
@@ -201,6 +211,10 @@ def _validate(cfg):
     h = cfg.hormone
     if h.mi_min > h.mi_max:
         raise ValueError(f'hormone.mi_min {h.mi_min} must not exceed hormone.mi_max {h.mi_max}')
+    if cfg.position_gain > 1.0:
+        raise ValueError(f'sim.servo_rate {cfg.sim.servo_rate} x physics step {cfg.physics_dt:.6g} s = '
+                         f'{cfg.position_gain:.6g}: a motor cannot close more than its whole position '
+                         f'error in one physics step (at most {1.0 / cfg.physics_dt:.6g} 1/s here)')
     parse_schedule(cfg.damage.schedule)
 
 

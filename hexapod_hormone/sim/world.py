@@ -134,6 +134,8 @@ class World:
         self.max_force = np.array([joints[name][3] for name in ALL_JOINTS])
         self.max_velocity = np.array([joints[name][4] for name in ALL_JOINTS])
         self._max_force_list = self.max_force.tolist()
+        self._gain = config.position_gain          # servo_rate x physics step (see Config.position_gain)
+        self._gains = [self._gain] * len(ALL_JOINTS)
         # the foot link, or the tibia the foot sphere was merged into
         self._foot_links = [links.get(f'{leg}_foot', links[f'{leg}_tibia']) for leg in LEGS]
         self._foot_slot = {link: k for k, link in enumerate(self._foot_links)}
@@ -361,7 +363,7 @@ class World:
             # maxVelocity is only accepted one joint at a time; it stays with the joint motor
             for k in driven:
                 p.setJointMotorControl2(robot, index[k], p.POSITION_CONTROL, targetPosition=float(command[k]),
-                                        force=float(self.max_force[k]),
+                                        force=float(self.max_force[k]), positionGain=self._gain,
                                         maxVelocity=float(self.max_velocity[k]),
                                         physicsClientId=cid)
             if limp:
@@ -372,10 +374,12 @@ class World:
         elif limp:
             p.setJointMotorControlArray(robot, [index[k] for k in driven], p.POSITION_CONTROL,
                                         targetPositions=command[driven].tolist(),
-                                        forces=self.max_force[driven].tolist(), physicsClientId=cid)
+                                        forces=self.max_force[driven].tolist(),
+                                        positionGains=[self._gain] * len(driven), physicsClientId=cid)
         else:
             p.setJointMotorControlArray(robot, index, p.POSITION_CONTROL, targetPositions=command.tolist(),
-                                        forces=self._max_force_list, physicsClientId=cid)
+                                        forces=self._max_force_list, positionGains=self._gains,
+                                        physicsClientId=cid)
         contacts = [0.0] * NUM_LEGS
         power = 0.0
         slot = self._foot_slot
