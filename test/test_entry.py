@@ -89,6 +89,8 @@ def test_a_signal_while_the_executable_still_imports_ends_it_quietly(exe, sig, t
     ('damage_injector', ['--ros-args', '-p', 'damage.schedule:=2:R2;4:'],
      'needs YAML quotes inside the shell\'s, e.g. -p "damage.schedule:=\'90:R2,L3\'"'),
     ('recorder', ['--out', '/proc/no/such/record.csv'], 'cannot write --out /proc/no/such/record.csv'),
+    ('sim_node', ['--ros-args', '-p', 'sim.servo_rate:=500.0'],
+     'sim.servo_rate 500.0 x physics step 0.00416667 s = 2.08333: a motor cannot close more than'),
 ])
 def test_arguments_the_node_cannot_use_end_it_with_exit_2_and_the_reason(exe, args, message):
     done = subprocess.run([str(EXECUTABLES / exe), *args], env=ros_env(new_domain()), capture_output=True, text=True,
