@@ -59,7 +59,7 @@ def _physics_chunk(loop, steps, readouts):
     world = loop.world
     cid, robot, index = world.client, world.robot, world._joint_index
     forces = world.max_force.tolist()
-    gains = [world.config.position_gain] * len(index)
+    gains = world._gains
     substeps = world.config.sim.substeps
     elapsed = 0.0
     for _ in range(steps):

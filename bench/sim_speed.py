@@ -58,7 +58,7 @@ def main(argv=None):
         cpgs = [LegCpg(leg, config.cpg, tripod=True) for leg in LEGS]
         cid, robot, index = world.client, world.robot, world._joint_index
         forces = world.max_force.tolist()
-        gains = [world.config.position_gain] * len(index)
+        gains = world._gains
         raw = 0.0
         wrapped = {True: 0.0, False: 0.0}        # by measure_power
         x0 = world.observe().position[0]
