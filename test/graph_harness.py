@@ -3,16 +3,21 @@
 ``scripts/test.sh`` exports ROS_DOMAIN_ID; a run's graphs use the nine domains above it, so
 concurrent runs (other PIDs, other blocks of ten) never see each other.
 """
+import datetime
 import itertools
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+
+from hexapod_hormone.nodes.entry import SHUTDOWN_DEADLINE_S
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -45,6 +50,33 @@ def ros_env(domain):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     return env
+
+
+def teardown_hang(deadline=SHUTDOWN_DEADLINE_S):
+    """What entry.run's shutdown watchdog prints when Fast DDS 2.14 deadlocks as rclpy's
+    destroy_node tears the DDS participant down (README, "Fast DDS 2.14 can deadlock"): its
+    timeout, then the main thread's innermost frame, in rclpy's destroy_node itself."""
+    return re.compile(re.escape(f'Timeout ({datetime.timedelta(seconds=deadline)})!') +
+                      r'\nThread 0x[0-9a-f]+ \(most recent call first\):\n'
+                      r'  File "[^"\n]*/rclpy/node\.py", line \d+ in destroy_node\n')
+
+
+def stopped_cleanly(name, code, output, deadline=SHUTDOWN_DEADLINE_S):
+    """Whether a node that got SIGINT or SIGTERM ended as entry.run promises: exit code 0, or the
+    one documented exception, code 1 from the watchdog after the teardown hung inside rclpy's
+    destroy_node (3 in 2,530 node stops of whole graphs stopped at once, 2026-12-13). That
+    upstream race is reported as a warning; any other code, or a hang anywhere else, is a failure."""
+    if code == 1 and teardown_hang(deadline).search(output):
+        warnings.warn(f'{name}: Fast DDS hung in destroy_node at its stop; the watchdog ended it (exit 1)')
+        return True
+    return code == 0
+
+
+def assert_stopped_cleanly(codes, outputs):
+    """``stopped_cleanly`` for every process of ``codes`` ({name: exit code}) and ``outputs``
+    ({name: its output}); the outputs of those that did not go into the failure."""
+    failed = {name: code for name, code in codes.items() if not stopped_cleanly(name, code, outputs[name])}
+    assert not failed, {name: (code, outputs[name]) for name, code in failed.items()}
 
 
 class Graph:

@@ -6,7 +6,7 @@ import subprocess
 import pytest
 from rcl_interfaces.srv import GetParameters
 
-from graph_harness import COLCON, ROOT, Probe, new_domain, ros_env
+from graph_harness import COLCON, ROOT, Probe, assert_stopped_cleanly, new_domain, ros_env
 
 EXECUTABLES = ('sim_node', 'cpg_node', 'hormone_node', 'damage_injector', 'recorder', 'experiments')
 
@@ -78,7 +78,8 @@ def test_installed_executables_start_nodes_with_remaps_and_parameters(install, t
             proc.send_signal(signal.SIGINT)
         codes = [proc.wait(timeout=15) for proc in procs]
     outputs = [proc.stdout.read() for proc in procs]
-    assert codes == [0] * 5, outputs
+    assert len(codes) == 5
+    assert_stopped_cleanly(dict(enumerate(codes)), dict(enumerate(outputs)))
     assert not any('Traceback' in out for out in outputs), outputs
 
 

@@ -3,21 +3,27 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 
 import pytest
 
-from graph_harness import EXECUTABLES, ROOT, new_domain, ros_env
+from graph_harness import EXECUTABLES, ROOT, new_domain, ros_env, stopped_cleanly
 
 # A node whose teardown takes ``hang`` s, run through entry.run with a 0.5 s deadline; after run()
-# returns the script stays alive 1 s more, so a watchdog left armed would still fire.
+# returns the script stays alive 1 s more, so a watchdog left armed would still fire. ``in_rcl``
+# puts the wait where Fast DDS hangs: in C, under rclpy's own destroy_node (the node handle's
+# destroy_when_not_in_use); otherwise in Python, in the node's override.
 SCRIPT = '''
-import sys, time
+import functools, sys, time, types
 from rclpy.node import Node
 from hexapod_hormone.nodes import entry
 
 class Slow(Node):
     def destroy_node(self):
-        time.sleep({hang})
+        if {in_rcl}:
+            self._Node__node = types.SimpleNamespace(destroy_when_not_in_use=functools.partial(time.sleep, {hang}))
+        else:
+            time.sleep({hang})
         return super().destroy_node()
 
 entry.SHUTDOWN_DEADLINE_S = 0.5
@@ -27,15 +33,34 @@ sys.exit(code)
 '''
 
 
+def slow_teardown(hang, in_rcl=False):
+    return subprocess.run([sys.executable, '-c', SCRIPT.format(hang=hang, in_rcl=in_rcl)], cwd=ROOT,
+                          env=ros_env(new_domain()), capture_output=True, text=True, timeout=20)
+
+
 @pytest.mark.parametrize('hang,code,watchdog', [(0.0, 0, False), (30.0, 1, True)])
 def test_a_teardown_past_the_deadline_ends_the_process_and_says_where(hang, code, watchdog):
     start = time.monotonic()
-    done = subprocess.run([sys.executable, '-c', SCRIPT.format(hang=hang)], cwd=ROOT, env=ros_env(new_domain()),
-                          capture_output=True, text=True, timeout=20)
+    done = slow_teardown(hang)
     assert done.returncode == code, done.stderr
     assert time.monotonic() - start < 10
     assert ('Timeout (0:00:00.500000)!' in done.stderr) is watchdog
     assert ('in destroy_node' in done.stderr) is watchdog
+
+
+@pytest.mark.parametrize('in_rcl,accepted', [(True, True), (False, False)])
+def test_the_stop_tests_let_only_a_hang_inside_rclpy_destroy_node_pass(in_rcl, accepted):
+    """graph_harness.stopped_cleanly on the watchdog's real output: exit 1 passes (with a warning)
+    only when the main thread hung in C under rclpy's destroy_node, as in the Fast DDS deadlock."""
+    done = slow_teardown(30.0, in_rcl)
+    assert done.returncode == 1, done.stderr
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        assert stopped_cleanly('slow_teardown', 1, done.stderr, deadline=0.5) is accepted
+        assert not stopped_cleanly('slow_teardown', 1, done.stderr)    # another deadline's timeout
+        assert not stopped_cleanly('slow_teardown', 2, done.stderr)
+        assert stopped_cleanly('slow_teardown', 0, '')
+    assert len(caught) == accepted
 
 
 # The executor each node spins on: the events executor, or the classic one when asked for or when

@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
 
-from graph_harness import EXECUTABLES, Graph, Probe, ros_env
+from graph_harness import EXECUTABLES, Graph, Probe, assert_stopped_cleanly, ros_env
 from hexapod_hormone.core.config import Config
 from hexapod_hormone.core.legs import LEGS, joint_names
 from hexapod_hormone.sim.world import World
@@ -323,9 +323,10 @@ def test_killed_cpg_node_is_named_within_two_seconds_and_a_restarted_one_resumes
     assert time.monotonic() - killed_at <= 2.5
     held = sim_time(probe, timeout=5)
     commands = probe.collect(JointState, '/hexapod/R3/joint_command', HISTORY)  # all, even before matching
+    log = g.out / 'logs' / 'replacement_cpg_R3.log'
     replacement = subprocess.Popen([str(EXECUTABLES / 'cpg_node'), '--ros-args', '--params-file',
                                     str(g.out / 'params.yaml'), '-p', 'leg:=R3'],
-                                   env=ros_env(g.domain), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                                   env=ros_env(g.domain), stdout=open(log, 'w'), stderr=subprocess.STDOUT)
     try:
         assert probe.spin_until(lambda: sim_time(probe) > held + 1.0, timeout=30)
         # it took up the run at the held step (its receptor slot depends on the step index)
@@ -334,5 +335,5 @@ def test_killed_cpg_node_is_named_within_two_seconds_and_a_restarted_one_resumes
         assert first.sec + first.nanosec * 1e-9 == pytest.approx(held, abs=1e-6)
     finally:
         replacement.send_signal(signal.SIGINT)
-        assert replacement.wait(timeout=10) == 0
+        assert_stopped_cleanly({'cpg_R3': replacement.wait(timeout=10)}, {'cpg_R3': log.read_text()})
 

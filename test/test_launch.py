@@ -14,7 +14,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
 
-from graph_harness import EXECUTABLES, ROOT, Graph, Probe, fake_ros2, new_domain, ros_env
+from graph_harness import EXECUTABLES, ROOT, Graph, Probe, assert_stopped_cleanly, fake_ros2, new_domain, ros_env
 from hexapod_hormone.core.legs import LEGS
 from hexapod_hormone.nodes.damage_hold import WAIT_S
 from hexapod_hormone.nodes.interface import LATCHED
@@ -376,7 +376,8 @@ def test_the_held_step_of_a_scheduled_damage_repeats_its_clock_for_an_injector_t
         probe.close()
         for p in procs:
             p.send_signal(signal.SIGINT)
-        assert [p.wait(timeout=10) for p in procs] == [0] * len(procs)
+        assert_stopped_cleanly({i: p.wait(timeout=10) for i, p in enumerate(procs)},
+                               {i: log.read_text() for i, log in enumerate(logs)})
 
 
 def test_scheduled_damage_without_an_injector_holds_two_seconds_then_goes_on(tmp_path):
@@ -395,4 +396,5 @@ def test_scheduled_damage_without_an_injector_holds_two_seconds_then_goes_on(tmp
         probe.close()
         for p in procs:
             p.send_signal(signal.SIGINT)
-        assert [p.wait(timeout=10) for p in procs] == [0] * len(procs)
+        assert_stopped_cleanly({i: p.wait(timeout=10) for i, p in enumerate(procs)},
+                               {i: log.read_text() for i, log in enumerate(logs)})

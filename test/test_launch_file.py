@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from graph_harness import EXECUTABLES, ROOT, new_domain, ros_env
+from graph_harness import EXECUTABLES, ROOT, assert_stopped_cleanly, new_domain, ros_env
 from hexapod_hormone.core.config import default_config_path, load_config
 from hexapod_hormone.core.legs import LEGS
 
@@ -170,7 +170,7 @@ def test_the_described_nodes_run_a_recorded_ahm_run_with_its_damage_to_the_end(l
             proc.send_signal(signal.SIGINT)
         codes = {name: proc.wait(timeout=15) for name, proc in procs.items()}
     outputs = {name: proc.stdout.read() for name, proc in procs.items()}
-    assert codes == dict.fromkeys(procs, 0), outputs
+    assert_stopped_cleanly(codes, outputs)
     assert not any('Traceback' in out for out in outputs.values()), outputs
     assert b'\r' not in record.read_bytes()                     # line ends as in the runner's CSV
     rows = list(csv.DictReader(record.open()))

@@ -14,9 +14,10 @@ from rclpy.task import Future
 from .params import StartupError
 
 # Fast DDS (2.14) can deadlock while it tears down a participant whose peers leave at the same time
-# (seen: 2 in about 250 node stops when a whole graph got SIGTERM at once; the main thread then
-# spins inside rmw_destroy_node for good). Past this deadline faulthandler's watchdog, a C thread
-# that needs no GIL, prints where the process hangs and ends it with exit code 1.
+# (3 in 2,530 node stops of whole graphs stopped at once): in rmw_destroy_node, set_listener(nullptr)
+# spins holding the participant's mutex while a discovery callback waits for it (README). The main
+# thread keeps the GIL there. Past this deadline faulthandler's watchdog, a C thread that needs no
+# GIL, prints where the process hangs and ends it with exit code 1.
 SHUTDOWN_DEADLINE_S = 3.0
 # a clean stop: Ctrl-C, SIGTERM, and the hangup of a closed terminal (which reaches every process of
 # its foreground group, so the nodes that scripts/launch.sh started as well as launch.sh)
