@@ -143,20 +143,24 @@ def save_gif(path, frames):
         step *= 2
 
 
+def _frame_grabber(loop, frames):
+    """An ``on_step`` callback that appends a GIF frame to ``frames`` every GIF_FRAME_PERIOD s of
+    sim time; the frame of the start is appended now."""
+    every = max(1, int(round(GIF_FRAME_PERIOD / loop.config.control_period)))
+    frames.append(loop.world.render(*GIF_SIZE))
+
+    def on_step(obs, _out):
+        if (obs.step + 1) % every == 0:
+            frames.append(loop.world.render(*GIF_SIZE))
+    return on_step
+
+
 def execute(spec, out, gif=False):
     """Run one spec in this process and write its CSV, JSON (and GIF); returns its JSON document."""
     start = time.perf_counter()
-    config = from_flat(spec.config)
-    loop = ClosedLoop(config)
+    loop = ClosedLoop(from_flat(spec.config))
     frames = []
-    on_step = None
-    if gif:
-        every = max(1, int(round(GIF_FRAME_PERIOD / config.control_period)))
-        frames.append(loop.world.render(*GIF_SIZE))
-
-        def on_step(obs, out_):
-            if (obs.step + 1) % every == 0:
-                frames.append(loop.world.render(*GIF_SIZE))
+    on_step = _frame_grabber(loop, frames) if gif else None
     try:
         recording = loop.run(spec.duration, on_step=on_step)
     finally:
