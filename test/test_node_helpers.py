@@ -30,18 +30,22 @@ def test_stamp_is_exact_integer_nanoseconds(step, period, sec, nanosec):
 
 
 # schedule "1:R2; 2:" at 10 Hz: R2 disabled at step 10, restored at step 20
-@pytest.mark.parametrize('leg,enabled,clock_row,lockstep,row', [
-    ('R2', False, 10, True, 10),    # the scheduled change, with the recorder's clock on its step
-    ('R2', False, 9, True, 10),     # ... or still one step behind (the sample overtook /clock)
-    ('R2', True, 19, True, 20),     # the scheduled restore
-    ('R2', False, 5, True, 5),      # a service call before the schedule's entry
-    ('R2', True, 15, True, 15),     # a service call restoring R2 between the entries
-    ('L1', False, 9, True, 9),      # a leg the schedule does not touch
-    ('R2', False, 9, False, 9),     # real time: where the recorder's clock is
+@pytest.mark.parametrize('leg,enabled,clock_row,lockstep,late,row', [
+    ('R2', False, 10, True, False, 10),    # the scheduled change, with the recorder's clock on its step
+    ('R2', False, 9, True, False, 10),     # ... or still one step behind (the sample overtook /clock)
+    ('R2', True, 19, True, False, 20),     # the scheduled restore
+    ('R2', False, 5, True, False, 5),      # a service call before the schedule's entry
+    ('R2', True, 15, True, False, 15),     # a service call restoring R2 between the entries
+    ('L1', False, 9, True, False, 9),      # a leg the schedule does not touch
+    ('R2', False, 9, False, False, 9),     # real time: where the recorder's clock is
+    ('R2', False, 0, True, True, 10),      # R2's first sample, already disabled, and no /clock yet
+    ('R2', False, 5, True, True, 10),      # ... or a recorder's clock that lags the damage
+    ('R2', False, 25, True, True, 25),     # ... past every entry that disables R2: where its clock is
+    ('L1', False, 0, True, True, 0),       # a first sample no entry explains
 ])
-def test_recorder_puts_a_scheduled_enabled_change_on_its_step(leg, enabled, clock_row, lockstep, row):
+def test_recorder_puts_a_scheduled_enabled_change_on_its_step(leg, enabled, clock_row, lockstep, late, row):
     recorder = types.SimpleNamespace(lockstep=lockstep, schedule=[(10, {'R2'}), (20, set())])
-    assert Recorder._scheduled_row(recorder, leg, enabled, clock_row) == row
+    assert Recorder._scheduled_row(recorder, leg, enabled, clock_row, late) == row
 
 
 def test_recorder_status_real_time_factor_is_over_the_last_5_s_and_starts_over_at_a_reset():

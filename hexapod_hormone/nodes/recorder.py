@@ -14,7 +14,9 @@ recorder that matched the injector only after the scheduled damage wrote every r
 lands on the step the simulator was in). In lock-step, a change that ``damage.schedule`` makes
 lands on its scheduled row: the simulator holds that step until the change is applied, but the
 injector's sample may overtake the simulator's ``/clock`` of that step on its way here (the
-recorder's clock then still reads the step before). The file is flushed every row,
+recorder's clock then still reads the step before), and so does a leg's first sample when it is
+already the scheduled change (the recorder matched the injector after the damage, and its clock
+may not have a /clock sample yet: seen as a record disabled from t = 0). The file is flushed every row,
 so an interrupted run keeps every step recorded so far.
 """
 import argparse
@@ -47,6 +49,12 @@ RTF_WINDOW_S = 5.0   # the status line's real-time factor is measured over this 
 def unheard(heard):
     """The legs (LEGS order) whose index is not in ``heard``."""
     return [leg for i, leg in enumerate(LEGS) if i not in heard]
+
+
+def makes(schedule, k, leg, enabled):
+    """Whether entry ``k`` of ``schedule`` ((step, disabled legs), in order) changes ``leg`` to ``enabled``."""
+    before = schedule[k - 1][1] if k else set()
+    return (leg not in schedule[k][1]) == enabled and (leg not in before) != enabled
 
 
 class Recorder(Node):
@@ -91,23 +99,28 @@ class Recorder(Node):
 
     def _on_enabled(self, i, enabled):
         row = round(self.get_clock().now().nanoseconds * 1e-9 / self.dt)
+        late = i not in self.heard and enabled != self.enabled[i]   # a leg's first sample, a change already
         # kept in row order: a scheduled change placed back on its step must not wait behind a
         # latched sample of another leg that arrived before it for a later row
-        bisect.insort(self.changes, (self._scheduled_row(LEGS[i], enabled, row), self.arrivals, i, enabled))
+        bisect.insort(self.changes, (self._scheduled_row(LEGS[i], enabled, row, late), self.arrivals, i, enabled))
         self.arrivals += 1
         self.heard.add(i)
         self._drain()
 
-    def _scheduled_row(self, leg, enabled, row):
+    def _scheduled_row(self, leg, enabled, row, late=False):
         """The step of the schedule entry that made this change (lock-step, the newest entry due by
-        ``row + 1`` if it changes ``leg`` to ``enabled``), else ``row``."""
-        due = [entry for entry in self.schedule if entry[0] <= row + 1] if self.lockstep else []
-        if not due:
+        ``row + 1`` if it changes ``leg`` to ``enabled``), else ``row``. A ``late`` change (the
+        first sample of the leg, latched, already a change: the recorder matched the injector after
+        it) that no due entry makes takes the next entry that makes it: the recorder's clock lags
+        the damage (it may have no /clock sample yet, and reads 0)."""
+        if not self.lockstep:
             return row
-        step, disabled = due[-1]
-        before = due[-2][1] if len(due) > 1 else set()
-        makes_it = (leg not in disabled) == enabled and (leg not in before) != enabled
-        return step if makes_it else row
+        makers = [k for k in range(len(self.schedule)) if makes(self.schedule, k, leg, enabled)]
+        due = [k for k, (step, _) in enumerate(self.schedule) if step <= row + 1]
+        if due and due[-1] in makers:
+            return self.schedule[due[-1]][0]
+        ahead = [k for k in makers if not due or k > due[-1]]
+        return self.schedule[ahead[0]][0] if late and ahead else row
 
     def _subscribe(self, kind, topic, key):
         self.create_subscription(kind, topic, lambda m: self._on_value(key, float(m.data)), ifc.OBSERVER)
