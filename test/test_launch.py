@@ -255,14 +255,14 @@ def started_nodes(pid):
     try:
         with open(f'/proc/{pid}/task/{pid}/children') as f:
             children = f.read().split()
-    except FileNotFoundError:
+    except (FileNotFoundError, ProcessLookupError):
         return []
     nodes = []
     for child in children:
         try:
             with open(f'/proc/{child}/cmdline', 'rb') as f:
                 argv = f.read().split(b'\0')
-        except FileNotFoundError:
+        except (FileNotFoundError, ProcessLookupError):   # gone between the listing and the read
             continue
         if any(Path(arg.decode()).name in EXECUTABLE_NAMES for arg in argv[:2]):
             nodes.append(child)
