@@ -12,7 +12,7 @@ from sensor_msgs.msg import JointState
 
 from graph_harness import new_domain
 from hexapod_hormone.core.config import Config
-from hexapod_hormone.core.legs import joint_names
+from hexapod_hormone.core.legs import LEGS, joint_names
 from hexapod_hormone.nodes import damage_hold
 from hexapod_hormone.nodes.damage_hold import DamageHold
 from hexapod_hormone.nodes.entry import parameter_argument
@@ -304,6 +304,34 @@ def test_chain_samples_right_after_a_reset_were_sent_before_it_and_are_dropped()
         gland.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+def test_a_recorder_without_a_clock_places_a_scheduled_damage_by_its_odometry(tmp_path):
+    """A recorder whose /clock subscription has not matched (its clock reads 0) heard every leg
+    enabled, has odometry up to step 79 and rows that wait for the gland, when "8:R2" disables R2:
+    the change lands on step 80, not on row 0 (seen once: a record disabled from t = 0)."""
+    import csv as csv_module
+    rclpy.init(args=['--ros-args', '-p', 'damage.schedule:=8:R2'], domain_id=new_domain())
+    try:
+        recorder = Recorder(str(tmp_path / 'noclock.csv'), None)
+        recorder.get_clock = lambda: types.SimpleNamespace(now=lambda: types.SimpleNamespace(nanoseconds=0))
+        for i in range(len(LEGS)):
+            recorder._on_enabled(i, True)
+        late = [key for key in recorder.keys if key != 'concentration']
+        for k in range(96):
+            if k == 80:
+                recorder._on_enabled(LEGS.index('R2'), False)
+            recorder._on_sample('odom', (k * 0.1, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+            for key in late[1:]:
+                recorder._on_sample(key, 0.0)
+        for k in range(96):
+            recorder._on_sample('concentration', 0.1)
+        recorder.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    rows = list(csv_module.DictReader(open(tmp_path / 'noclock.csv')))
+    assert len(rows) == 96
+    assert [r['enabled_R2'] for r in rows] == ['1.0'] * 80 + ['0.0'] * 16
 
 
 def test_a_late_recorder_writes_a_scheduled_damage_from_its_step_whatever_the_order_of_the_samples(tmp_path):

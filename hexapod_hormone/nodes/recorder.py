@@ -11,7 +11,7 @@ wait for a first ``enabled`` sample of every leg (the damage injector publishes 
 it starts): until the recorder has matched the injector it cannot know of a change (seen: a
 recorder that matched the injector only after the scheduled damage wrote every row enabled). An
 ``enabled`` change applies from the row of the recorder's sim time when it arrives (a service call
-lands on the step the simulator was in). In lock-step, a change that ``damage.schedule`` makes
+lands on the step the simulator was in): its /clock, or the newest odometry if that is later. In lock-step, a change that ``damage.schedule`` makes
 lands on its scheduled row: the simulator holds that step until the change is applied, but the
 injector's sample may overtake the simulator's ``/clock`` of that step on its way here (the
 recorder's clock then still reads the step before), and so does a leg's first sample when it is
@@ -83,6 +83,7 @@ class Recorder(Node):
         self.heard = set()              # legs with an enabled sample
         self.changes = []               # (first row's step, arrival number, leg index, enabled), sorted
         self.arrivals = 0
+        self.odom_step = 0              # the step of the newest odometry sample
         self.last_status = 0.0
         self.rates = deque()            # (wall s, sim s) of the status lines of the last RTF_WINDOW_S
         self.done = False
@@ -98,7 +99,9 @@ class Recorder(Node):
         self.get_logger().info(f'recording to {path} ' + (f'until t = {duration:g} s' if duration else 'until stopped'))
 
     def _on_enabled(self, i, enabled):
-        row = round(self.get_clock().now().nanoseconds * 1e-9 / self.dt)
+        # where the simulator is: its /clock, or the newest odometry if that is later (a recorder
+        # whose /clock subscription matched late reads 0 while the odometry has come)
+        row = max(round(self.get_clock().now().nanoseconds * 1e-9 / self.dt), self.odom_step)
         late = i not in self.heard and enabled != self.enabled[i]   # a leg's first sample, a change already
         # kept in row order: a scheduled change placed back on its step must not wait behind a
         # latched sample of another leg that arrived before it for a later row
@@ -139,6 +142,8 @@ class Recorder(Node):
         if self.done:   # past --duration: take nothing more, so that a backlog drains at once and
             return      # the spin loop, which looks at ``done`` between slices, ends the run
         self.queues[key].append(value)
+        if key == 'odom':
+            self.odom_step = round(value[0] / self.dt)
         self._drain()
 
     def _drain(self, flush=False):
