@@ -11,13 +11,14 @@ wait for a first ``enabled`` sample of every leg (the damage injector publishes 
 it starts): until the recorder has matched the injector it cannot know of a change (seen: a
 recorder that matched the injector only after the scheduled damage wrote every row enabled). An
 ``enabled`` change applies from the row of the recorder's sim time when it arrives (a service call
-lands on the step the simulator was in): its /clock, or the newest odometry if that is later. In lock-step, a change that ``damage.schedule`` makes
-lands on its scheduled row: the simulator holds that step until the change is applied, but the
-injector's sample may overtake the simulator's ``/clock`` of that step on its way here (the
-recorder's clock then still reads the step before), and so does a leg's first sample when it is
-already the scheduled change (the recorder matched the injector after the damage, and its clock
-may not have a /clock sample yet: seen as a record disabled from t = 0). The file is flushed every row,
-so an interrupted run keeps every step recorded so far.
+lands on the step the simulator was in): its /clock, or its newest odometry if that is later. In
+lock-step, a change that ``damage.schedule`` makes lands on its scheduled row: the simulator holds
+that step until the change is applied, but the injector's sample may overtake the simulator's
+``/clock`` of that step on its way here (the recorder's clock then still reads the step before),
+and so does a leg's first sample when it is already the scheduled change (the recorder matched the
+injector after the damage, and its clock may not have a /clock sample yet: seen as a record
+disabled from t = 0). The file is flushed every row, so an interrupted run keeps every step
+recorded so far.
 """
 import argparse
 import bisect
