@@ -247,6 +247,9 @@ def test_a_well_formed_command_for_another_step_is_dropped_and_the_run_goes_on(g
         pub.publish(JointState(name=list(joint_names('L2')), position=[0.1, 0.8, -2.1]))  # stamped t = 0
         assert probe.spin_until(lambda: 'dropped joint_command of L2 stamped 0.000 s' in g.log('hexapod_sim'),
                                 timeout=15)
+        # the gland too: it would have correlated the stray angles with L2's contact
+        assert probe.spin_until(lambda: 'ignored joint_command of L2 stamped 0.000 s' in g.log('hormone_gland'),
+                                timeout=15)
         assert probe.spin_until(lambda: sim_time(probe) > t0 + 2.0, timeout=20)
     finally:
         probe.node.destroy_publisher(pub)

@@ -6,6 +6,7 @@ from collections import deque
 
 import numpy as np
 import pytest
+from builtin_interfaces.msg import Time
 import rclpy
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -17,7 +18,7 @@ from hexapod_hormone.nodes import damage_hold
 from hexapod_hormone.nodes.damage_hold import DamageHold
 from hexapod_hormone.nodes.entry import parameter_argument
 from hexapod_hormone.nodes.params import ConfigParameters, StartupError, select_keys
-from hexapod_hormone.nodes.interface import parse_command, stamp
+from hexapod_hormone.nodes.interface import MAX_STEPS_AHEAD, command_offset, parse_command, stamp
 from hexapod_hormone.nodes.recorder import MAX_LAG, Recorder
 from hexapod_hormone.nodes.sim_node import body_twist
 
@@ -27,6 +28,20 @@ from hexapod_hormone.nodes.sim_node import body_twist
 def test_stamp_is_exact_integer_nanoseconds(step, period, sec, nanosec):
     t = stamp(step, period)
     assert (t.sec, t.nanosec) == (sec, nanosec)
+
+
+@pytest.mark.parametrize('sec,nanosec,offset', [
+    (0, 500_000_000, 0),          # the step waited for (5 at 10 Hz)
+    (0, 700_000_000, 2),          # a later step: kept for it
+    (10, 500_000_000, 100),       # ... up to MAX_STEPS_AHEAD
+    (10, 600_000_000, None),      # ... not beyond
+    (0, 400_000_000, None),       # an earlier step
+    (0, 0, None),                 # a command published by hand (stamp 0)
+    (0, 500_000_001, None),       # not a step
+])
+def test_command_offset_is_the_steps_a_command_is_stamped_ahead(sec, nanosec, offset):
+    assert command_offset(Time(sec=sec, nanosec=nanosec), 5, 0.1) == offset
+    assert MAX_STEPS_AHEAD == 100
 
 
 # schedule "1:R2; 2:" at 10 Hz: R2 disabled at step 10, restored at step 20

@@ -97,10 +97,25 @@ class HormoneNode(Node):
         except ValueError as exc:
             self.get_logger().warn(f'ignored malformed joint_command of {leg}: {exc}')
             return
+        if not self._for_this_step(leg, msg.header.stamp):
+            return
         self.ctr[i] = ctr_premotor(angle, self.params.config.cpg.mapping)   # as core.controller does
         self.fresh_command.add(i)
         self.commanded = True
         self._maybe_update()
+
+    def _for_this_step(self, leg, stamp):
+        """In lock-step, whether a command is stamped for the step whose contacts this update
+        waits for (the step before ``step``) or a later one, as the simulator keeps it: one stamped
+        earlier, or not on a step, is another publisher's and is dropped with a warning, so that it
+        cannot stand in for the CPG's command in the stimulus H_G (MODEL.md §4)."""
+        dt = self.params.config.control_period
+        if not self.lockstep or self.step is None or ifc.command_offset(stamp, self.step - 1, dt) is not None:
+            return True
+        self.get_logger().warn(f'ignored joint_command of {leg} stamped {stamp.sec + stamp.nanosec * 1e-9:.3f} s: '
+                               f'the gland waits for the commands of t = {(self.step - 1) * dt:.3f} s',
+                               throttle_duration_sec=1.0)
+        return False
 
     def _on_receptor(self, i, bound):
         if self.settle.active():

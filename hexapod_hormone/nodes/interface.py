@@ -45,6 +45,21 @@ def stamp(step, control_period):
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
+# lock-step keeps a command stamped at most this many steps after the one it waits for
+MAX_STEPS_AHEAD = 100
+
+
+def command_offset(when, step, control_period):
+    """How many steps after ``step`` a command stamped ``when`` is for (a CPG node stamps its
+    command with its step), or None for an earlier step, one more than MAX_STEPS_AHEAD later, or a
+    stamp that is no step (a command published by hand is stamped 0)."""
+    stamped = round((when.sec + when.nanosec * 1e-9) / control_period)
+    offset = stamped - step
+    if stamp(stamped, control_period) == when and 0 <= offset <= MAX_STEPS_AHEAD:
+        return offset
+    return None
+
+
 def parse_command(leg, msg):
     """Targets (3,) rad from a ``joint_command``; raises ValueError describing a malformed one."""
     expected = list(joint_names(leg))

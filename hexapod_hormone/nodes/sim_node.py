@@ -31,7 +31,6 @@ from .params import ConfigParameters, StartupError
 
 WAIT_WARNING_S = 1.0      # hold this long before naming the missing legs
 STARTUP_SETTLE_S = 0.5    # lock-step: once every chain endpoint exists, let observers match too
-MAX_STEPS_AHEAD = 100     # lock-step keeps a command stamped at most this many steps ahead
 
 
 def body_twist(obs):
@@ -189,10 +188,8 @@ class SimNode(Node):
         a stamp that is no step, so a stray command cannot stand in for the CPG's. A later step's
         command is kept for it: stray /hormone/concentration samples put CPGs steps ahead, and
         dropping their commands held the run for good."""
-        step = round((stamp.sec + stamp.nanosec * 1e-9) / self.dt)
-        exact = ifc.stamp(step, self.dt)
-        offset = step - self.obs.step
-        if (stamp.sec, stamp.nanosec) == (exact.sec, exact.nanosec) and 0 <= offset <= MAX_STEPS_AHEAD:
+        offset = ifc.command_offset(stamp, self.obs.step, self.dt)
+        if offset is not None:
             if offset:
                 self.get_logger().warn(f'joint_command of {leg} is stamped {offset} step(s) ahead: kept for that '
                                        'step (a CPG that runs ahead, or another publisher)', throttle_duration_sec=1.0)
