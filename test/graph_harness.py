@@ -14,6 +14,7 @@ import time
 import warnings
 from pathlib import Path
 
+import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
@@ -74,9 +75,11 @@ def stopped_cleanly(name, code, output, deadline=SHUTDOWN_DEADLINE_S):
 
 def assert_stopped_cleanly(codes, outputs):
     """``stopped_cleanly`` for every process of ``codes`` ({name: exit code}) and ``outputs``
-    ({name: its output}); the outputs of those that did not go into the failure."""
+    ({name: its output}); the failure carries the whole output of each that did not (an assertion
+    message would be cut to a few hundred characters)."""
     failed = {name: code for name, code in codes.items() if not stopped_cleanly(name, code, outputs[name])}
-    assert not failed, {name: (code, outputs[name]) for name, code in failed.items()}
+    if failed:
+        pytest.fail('\n'.join(f'--- {name} exited {code}:\n{outputs[name]}' for name, code in failed.items()))
 
 
 class Graph:
