@@ -75,7 +75,7 @@ class CpgNode(Node):
         if self.settle.active():
             return
         if self.step is None:  # after a reset
-            self.step = round(self.get_clock().now().nanoseconds * 1e-9 / self.params.config.control_period)
+            self.step = ifc.clock_step(self, self.params.config.control_period)
         targets = self.controller.step(self.step, msg.data)
         command = JointState(name=list(joint_names(self.leg)), position=[float(v) for v in targets])
         command.header.stamp = ifc.stamp(self.step, self.params.config.control_period)  # the step it is for

@@ -49,7 +49,7 @@ class DamageInjector(Node):
         return self.params.config.damage.mode
 
     def _on_clock(self, msg):
-        now = msg.clock.sec + msg.clock.nanosec * 1e-9
+        now = ifc.seconds(msg.clock)
         if not self.joined and now > 0:
             self.get_logger().info(f'joined the run at t = {now:.1f} s: the schedule\'s damage due by now is '
                                    'applied, every other leg is published enabled (legs disabled through the '

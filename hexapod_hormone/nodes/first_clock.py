@@ -37,7 +37,7 @@ class FirstClock:
 
     def _on_clock(self, msg):
         if self.index is None:
-            self.index = round((msg.clock.sec + msg.clock.nanosec * 1e-9) / self.control_period)
+            self.index = round(ifc.seconds(msg.clock) / self.control_period)
 
     def _check(self):
         if self.open or self.index is None or self.last_sample is None \

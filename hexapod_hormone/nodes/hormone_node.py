@@ -76,7 +76,7 @@ class HormoneNode(Node):
         self.damage.reset()
         self._clear()
         self.settle.start()
-        self.step = round(self.get_clock().now().nanoseconds * 1e-9 / self.params.config.control_period)
+        self.step = ifc.clock_step(self, self.params.config.control_period)
 
     def _on_contact(self, i, value):
         if self.settle.active():
@@ -112,7 +112,7 @@ class HormoneNode(Node):
         dt = self.params.config.control_period
         if not self.lockstep or self.step is None or ifc.command_offset(stamp, self.step - 1, dt) is not None:
             return True
-        self.get_logger().warn(f'ignored joint_command of {leg} stamped {stamp.sec + stamp.nanosec * 1e-9:.3f} s: '
+        self.get_logger().warn(f'ignored joint_command of {leg} stamped {ifc.seconds(stamp):.3f} s: '
                                f'the gland waits for the commands of t = {(self.step - 1) * dt:.3f} s',
                                throttle_duration_sec=1.0)
         return False

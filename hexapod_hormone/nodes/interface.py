@@ -45,6 +45,16 @@ def stamp(step, control_period):
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
+def seconds(time):
+    """A builtin_interfaces/Time in s."""
+    return time.sec + time.nanosec * 1e-9
+
+
+def clock_step(node, control_period):
+    """The control step of ``node``'s clock now (sim time under use_sim_time)."""
+    return round(node.get_clock().now().nanoseconds * 1e-9 / control_period)
+
+
 # lock-step keeps a command stamped at most this many steps after the one it waits for
 MAX_STEPS_AHEAD = 100
 
@@ -53,7 +63,7 @@ def command_offset(when, step, control_period):
     """How many steps after ``step`` a command stamped ``when`` is for (a CPG node stamps its
     command with its step), or None for an earlier step, one more than MAX_STEPS_AHEAD later, or a
     stamp that is no step (a command published by hand is stamped 0)."""
-    stamped = round((when.sec + when.nanosec * 1e-9) / control_period)
+    stamped = round(seconds(when) / control_period)
     offset = stamped - step
     if stamp(stamped, control_period) == when and 0 <= offset <= MAX_STEPS_AHEAD:
         return offset

@@ -102,7 +102,7 @@ class Recorder(Node):
     def _on_enabled(self, i, enabled):
         # where the simulator is: its /clock, or the newest odometry if that is later (a recorder
         # whose /clock subscription matched late reads 0 while the odometry has come)
-        row = max(round(self.get_clock().now().nanoseconds * 1e-9 / self.dt), self.odom_step)
+        row = max(ifc.clock_step(self, self.dt), self.odom_step)
         late = i not in self.heard and enabled != self.enabled[i]   # a leg's first sample, a change already
         # kept in row order: a scheduled change placed back on its step must not wait behind a
         # latched sample of another leg that arrived before it for a later row
@@ -136,7 +136,7 @@ class Recorder(Node):
     @staticmethod
     def _state(msg):
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        t = ifc.seconds(msg.header.stamp)
         return t, (p.x, p.y, p.z), quaternion_to_rpy((q.x, q.y, q.z, q.w))
 
     def _on_sample(self, key, value):

@@ -194,7 +194,7 @@ class SimNode(Node):
                 self.get_logger().warn(f'joint_command of {leg} is stamped {offset} step(s) ahead: kept for that '
                                        'step (a CPG that runs ahead, or another publisher)', throttle_duration_sec=1.0)
             return offset
-        self.get_logger().warn(f'dropped joint_command of {leg} stamped {stamp.sec + stamp.nanosec * 1e-9:.3f} s: '
+        self.get_logger().warn(f'dropped joint_command of {leg} stamped {ifc.seconds(stamp):.3f} s: '
                                f'the step waits for t = {self.obs.t:.3f} s', throttle_duration_sec=1.0)
         return None
 
