@@ -75,6 +75,17 @@ def test_fall_is_counted_once_when_the_trunk_tips_over():
     assert m.falls(trajectory(n, roll=np.radians(np.full(n, 59.0)))) == 0
 
 
+def test_a_trunk_resting_near_the_fall_angle_is_one_fall():
+    n = 3000
+    rng = np.random.default_rng(0)
+    roll = np.where(np.arange(n) >= 500, np.radians(61.0 + rng.normal(0.0, 2.0, n)), 0.0)
+    assert np.count_nonzero(np.diff((roll > np.radians(60.0)).astype(int)) == 1) > 100   # crossings
+    assert m.falls(trajectory(n, roll=roll)) == 1
+    back = roll.copy()
+    back[1500:1600] = np.radians(20.0)                      # back within 30 deg, then over again
+    assert m.falls(trajectory(n, roll=back)) == 2
+
+
 def test_negative_distance_has_no_cost_of_transport():
     n = 100
     assert m.cost_of_transport(trajectory(n, power=5.0, x=-0.001 * np.arange(n))) is None
@@ -92,8 +103,22 @@ def test_damage_metrics_of_a_turn_that_straightens_out():
     assert values['heading_drift_after_damage'] == pytest.approx(60.0, abs=0.01)
     assert values['speed_before_damage'] == pytest.approx(0.02)
     assert values['speed_after_damage'] == pytest.approx((x[-1] - x[900]) / (t[-1] - td))
-    # the forward 10 s average rate falls to 0.5 deg/s 10*0.5/3 = 1.67 s before the turn ends
-    assert values['adaptation_time'] == pytest.approx(turn - m.RATE_WINDOW_S * 0.5 / 3.0, abs=0.11)
+    # the centred 10 s average rate falls to 0.5 deg/s once 10*0.5/3 = 1.67 s of the window overlap the turn
+    assert values['adaptation_time'] == pytest.approx(turn + m.RATE_WINDOW_S / 2 - m.RATE_WINDOW_S * 0.5 / 3.0,
+                                                      abs=0.11)
+    assert values['recovered'] == 1.0
+
+
+@pytest.mark.parametrize('pause', [0.0, 20.0, 60.0])
+def test_adaptation_time_of_a_stop_is_the_restart(pause):
+    """Walk 0.02 m/s, stop at the damage instant for ``pause`` s, walk on: a centred window puts the
+    speed's 50 % crossing at the restart itself (a forward window dated it 5 s early)."""
+    n, td = 3000, 90.0
+    t = np.arange(n) * DT
+    x = 0.02 * np.where(t < td, t, np.maximum(t - td - pause, 0.0) + td)
+    values = m.compute_metrics(trajectory(n, damage_at=td, x=x))
+    assert values['adaptation_time'] == pytest.approx(pause, abs=0.11)
+    assert values['recovered'] == 1.0
 
 
 def test_adaptation_time_is_null_when_the_robot_keeps_circling():
@@ -101,8 +126,29 @@ def test_adaptation_time_is_null_when_the_robot_keeps_circling():
     t = np.arange(n) * DT
     yaw = np.where(t >= td, math.radians(2.0) * (t - td), 0.0)
     values = m.compute_metrics(trajectory(n, damage_at=td, x=0.02 * t, yaw=yaw))
-    assert values['adaptation_time'] is None
+    assert values['adaptation_time'] is None and values['recovered'] == 0.0   # not recovered
     assert values['heading_drift_after_damage'] == pytest.approx(2.0 * (t[-1] - td), rel=1e-6)
+
+
+@pytest.mark.parametrize('n,recovered', [(900 + 149, None), (900 + 151, 1.0)])
+def test_recovery_is_undetermined_when_the_run_ends_too_soon_after_the_damage(n, recovered):
+    """The test needs RATE_WINDOW_S / 2 + RECOVERY_HOLD_S = 15 s after the damage at 90 s."""
+    t = np.arange(n) * DT
+    values = m.compute_metrics(trajectory(n, damage_at=90.0, x=0.02 * t))
+    assert values['recovered'] == recovered
+    assert values['adaptation_time'] == (None if recovered is None else pytest.approx(0.0))
+
+
+def test_after_damage_metrics_cover_the_paper_3_5_min():
+    """A 400 s run that circles at 2 deg/s from the damage at 90 s: the drift and the speed after
+    damage are those of the 210 s after it, not of the 310 s to the end."""
+    n, td = 4000, 90.0
+    t = np.arange(n) * DT
+    yaw = np.where(t >= td, math.radians(2.0) * (t - td), 0.0)
+    x = np.where(t < td + m.AFTER_DAMAGE_S, 0.02 * t, 0.02 * (td + m.AFTER_DAMAGE_S))   # stops after
+    values = m.compute_metrics(trajectory(n, damage_at=td, x=x, yaw=yaw))
+    assert values['heading_drift_after_damage'] == pytest.approx(2.0 * m.AFTER_DAMAGE_S, rel=1e-6)
+    assert values['speed_after_damage'] == pytest.approx(0.02)
 
 
 def test_hormone_drop_at_damage():
@@ -135,12 +181,18 @@ def test_summary_ignores_nulls_and_uses_sample_sd():
 def test_every_metric_has_a_definition_and_unit():
     for metric in m.METRICS:
         assert metric.definition and metric.unit
+        assert metric.definition.endswith((')', '.')), metric.definition   # the whole sentence, not its first line
 
 
 @pytest.mark.parametrize('stat,text', [
     ({'mean': 0.0548, 'sd': None, 'n': 1, 'null': 0}, '0.0548 (n=1)'),
     ({'mean': 2.0, 'sd': 1.414, 'n': 2, 'null': 1}, '2.00 ± 1.41 (n=2, 1 null)'),
     ({'mean': None, 'sd': None, 'n': 0, 'null': 3}, 'null (3/3)'),
+    ({'mean': 3.7012, 'sd': 0.0021, 'n': 5, 'null': 0}, '3.701 ± 0.002'),   # the SD is not shown as 0.00
+    ({'mean': 7.74, 'sd': 0.24, 'n': 10, 'null': 0}, '7.74 ± 0.24'),
+    ({'mean': 356.0, 'sd': 13.0, 'n': 10, 'null': 0}, '356 ± 13'),
+    ({'mean': 1.0, 'sd': 0.0, 'n': 5, 'null': 0}, '1.00 ± 0.00'),
+    ({'mean': 1.0, 'sd': 1e-12, 'n': 5, 'null': 0}, '1.000000 ± 0.000000'),
 ])
 def test_report_cell(stat, text):
     from hexapod_hormone.experiments.report import cell

@@ -1,7 +1,7 @@
 """Per-run metrics of a recorded closed-loop trajectory (the report's definitions, paper §IV / MODEL.md §7).
 
 Each metric is one function of a :class:`Trajectory` with its definition in its docstring; the
-report copies the first docstring line. Units are those of :data:`METRICS`. Angles in the CSV are
+report copies the first docstring paragraph. Units are those of :data:`METRICS`. Angles in the CSV are
 radians (SI); the metrics report degrees, and the CoM height in centimetres like the paper.
 """
 import math
@@ -15,11 +15,13 @@ from .closed_loop import COLUMNS
 GRAVITY = 9.81                 # m/s^2
 STANCE_THRESHOLD_N = 2.0       # a foot is in stance when its contact force is above this (N)
 FALL_TILT_DEG = 60.0           # trunk tilted past this from upright counts as a fall
+FALL_RECOVER_TILT_DEG = 30.0   # ... and a next fall counts only once the trunk was back within this
 RATE_WINDOW_S = 10.0           # heading rate and speed after damage are averaged over this window
 RECOVERY_HOLD_S = 10.0         # ... and must stay within the thresholds for this long
 RECOVERY_HEADING_RATE_DEG_S = 0.5   # recovered: |heading rate| at most this (deg/s)
 RECOVERY_SPEED_FRACTION = 0.5       # recovered: forward speed at least this fraction of the speed before
 HORMONE_WINDOW_S = 30.0        # H_C before/after damage is averaged over this long
+AFTER_DAMAGE_S = 210.0         # heading drift and speed after damage: the paper's 3.5 min after it
 
 
 @dataclass(frozen=True)
@@ -137,10 +139,16 @@ def cost_of_transport(traj):
 
 
 def falls(traj):
-    """Falls: times the trunk tilt (angle of its up axis from vertical) goes past FALL_TILT_DEG (count)."""
+    """Falls: times the trunk tilt (angle of its up axis from vertical) goes past FALL_TILT_DEG, each
+    counted once until the tilt is back within FALL_RECOVER_TILT_DEG (count)."""
     tilt = np.degrees(np.arccos(np.clip(np.cos(traj.col('roll')) * np.cos(traj.col('pitch')), -1, 1)))
-    fallen = tilt > FALL_TILT_DEG
-    return int(fallen[0]) + int(np.count_nonzero(fallen[1:] & ~fallen[:-1]))
+    count, down = 0, False
+    for angle in tilt.tolist():
+        if not down and angle > FALL_TILT_DEG:
+            count, down = count + 1, True
+        elif down and angle <= FALL_RECOVER_TILT_DEG:
+            down = False
+    return count
 
 
 def frequency_input_mean(traj):
@@ -176,10 +184,16 @@ def side_swing_sync(traj):
     return float(together.mean())
 
 
+def _after_damage_end(traj):
+    """Index of the last row of the AFTER_DAMAGE_S after the damage instant (or of the run's last row)."""
+    return min(int(np.searchsorted(traj.t, traj.damage_at + AFTER_DAMAGE_S + 1e-9)), len(traj.data)) - 1
+
+
 def heading_drift_after_damage(traj):
-    """Heading drift after damage: unwrapped yaw change from the damage instant to the end (deg)."""
+    """Heading drift after damage: unwrapped yaw change over the AFTER_DAMAGE_S after the damage
+    instant, or to the end if sooner (deg)."""
     yaw = _yaw_deg(traj)
-    return float(yaw[-1] - yaw[traj.damage_index()])
+    return float(yaw[_after_damage_end(traj)] - yaw[traj.damage_index()])
 
 
 def speed_before_damage(traj):
@@ -188,37 +202,53 @@ def speed_before_damage(traj):
 
 
 def speed_after_damage(traj):
-    """Speed after damage: X distance from the damage instant to the end over that time (m/s)."""
-    return _interval_speed(traj, traj.damage_index(), len(traj.data))
+    """Speed after damage: X distance over the AFTER_DAMAGE_S after the damage instant (or to the end
+    if sooner) over that time (m/s)."""
+    return _interval_speed(traj, traj.damage_index(), _after_damage_end(traj) + 1)
 
 
-def adaptation_time(traj):
-    """Adaptation time: from damage until heading rate and speed are back for RECOVERY_HOLD_S (s); null if never.
-
-    Heading rate and forward speed at time t are averaged over the following RATE_WINDOW_S. The robot
-    has recovered at the first s >= damage instant such that for every t in [s, s + RECOVERY_HOLD_S]
-    |heading rate| <= RECOVERY_HEADING_RATE_DEG_S and speed >= RECOVERY_SPEED_FRACTION x speed before
-    damage (or >= 0 if that speed is not positive). Resolution: about one averaging window.
-    """
+def _recovery(traj):
+    """(time from the damage instant to recovery in s, or None; whether the run tells: False if it
+    ends before one full test of RATE_WINDOW_S + RECOVERY_HOLD_S after the damage instant)."""
     dt = traj.control_period
-    w = max(1, int(round(RATE_WINDOW_S / dt)))
+    w = max(2, 2 * int(round(RATE_WINDOW_S / dt / 2)))       # even: a window centred on a row
     hold = max(1, int(round(RECOVERY_HOLD_S / dt)))
     yaw, x = _yaw_deg(traj), traj.col('x')
-    n = len(x)
-    if n <= w:
-        return None
-    rate = (yaw[w:] - yaw[:-w]) / (w * dt)          # defined at rows 0 .. n-w-1
+    k0 = traj.damage_index()
+    if len(x) - k0 <= w // 2 + hold:
+        return None, False
+    rate = (yaw[w:] - yaw[:-w]) / (w * dt)          # row k + w/2: centred on it
     speed = (x[w:] - x[:-w]) / (w * dt)
     before = speed_before_damage(traj)
     floor = RECOVERY_SPEED_FRACTION * max(before or 0.0, 0.0)
     ok = (np.abs(rate) <= RECOVERY_HEADING_RATE_DEG_S) & (speed >= floor)
-    k0 = traj.damage_index()
     run = 0
-    for k in range(k0, len(ok)):
-        run = run + 1 if ok[k] else 0
-        if run > hold:                               # ok on [s, s + hold], s = k - hold
-            return float(traj.t[k - hold] - traj.damage_at)
-    return None
+    for j in range(max(k0 - w // 2, 0), len(ok)):   # row j + w/2 >= the damage row
+        run = run + 1 if ok[j] else 0
+        if run > hold:                               # ok on rows [s, s + hold], s = j - hold + w/2
+            return float(traj.t[j - hold + w // 2] - traj.damage_at), True
+    return None, True
+
+
+def adaptation_time(traj):
+    """Adaptation time: from damage until |heading rate| <= RECOVERY_HEADING_RATE_DEG_S and forward
+    speed >= RECOVERY_SPEED_FRACTION x the speed before damage hold for RECOVERY_HOLD_S, both averaged
+    over the RATE_WINDOW_S centred on each instant (s); null if not recovered or too soon to tell (see recovered).
+
+    The robot has recovered at the first s >= damage instant such that for every t in
+    [s, s + RECOVERY_HOLD_S] |heading rate(t)| <= RECOVERY_HEADING_RATE_DEG_S and speed(t) >=
+    RECOVERY_SPEED_FRACTION x speed before damage (>= 0 if that speed is not positive), where
+    heading rate and speed at t are averaged over [t - RATE_WINDOW_S/2, t + RATE_WINDOW_S/2]. A
+    centred window dates a step change of heading or speed at the step itself.
+    """
+    return _recovery(traj)[0]
+
+
+def recovered(traj):
+    """Recovered: 1 if there is an adaptation time, 0 if not recovered by the end of the run, null if
+    the run ends less than RATE_WINDOW_S/2 + RECOVERY_HOLD_S after the damage instant (too soon to tell) (-)."""
+    time, tells = _recovery(traj)
+    return None if not tells else float(time is not None)
 
 
 def concentration_change_after_damage(traj):
@@ -245,8 +275,8 @@ class Metric:
 
     @property
     def definition(self):
-        """The first line of the function's docstring."""
-        return self.function.__doc__.strip().splitlines()[0]
+        """The first paragraph of the function's docstring, on one line."""
+        return ' '.join(self.function.__doc__.strip().split('\n\n')[0].split())
 
 
 METRICS = (
@@ -269,6 +299,7 @@ METRICS = (
     Metric('speed_before_damage', speed_before_damage, 'm/s', 'speed before damage', True),
     Metric('speed_after_damage', speed_after_damage, 'm/s', 'speed after damage', True),
     Metric('adaptation_time', adaptation_time, 's', 'adaptation time', True),
+    Metric('recovered', recovered, '-', 'recovered', True),
     Metric('concentration_change_after_damage', concentration_change_after_damage, '-',
            'H_C change at damage', True),
 )

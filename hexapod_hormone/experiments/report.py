@@ -47,8 +47,8 @@ def definitions():
 
 
 THRESHOLDS = {name: getattr(m, name) for name in (
-    'STANCE_THRESHOLD_N', 'FALL_TILT_DEG', 'RATE_WINDOW_S', 'RECOVERY_HOLD_S',
-    'RECOVERY_HEADING_RATE_DEG_S', 'RECOVERY_SPEED_FRACTION', 'HORMONE_WINDOW_S')}
+    'STANCE_THRESHOLD_N', 'FALL_TILT_DEG', 'FALL_RECOVER_TILT_DEG', 'RATE_WINDOW_S', 'RECOVERY_HOLD_S',
+    'RECOVERY_HEADING_RATE_DEG_S', 'RECOVERY_SPEED_FRACTION', 'HORMONE_WINDOW_S', 'AFTER_DAMAGE_S')}
 
 
 def run_name(doc):
@@ -62,6 +62,9 @@ def write_summary(out, runs, left_out=()):
            'scenarios': summarise_runs(runs), 'left_out': [run_name(d) for d in left_out]}
     write_json(Path(out) / 'summary.json', doc)
     return doc
+
+
+MAX_DECIMALS = 6
 
 
 def _decimals(value):
@@ -78,15 +81,23 @@ def fmt(value, decimals=None):
     return f'{value:.{_decimals(value) if decimals is None else decimals}f}'
 
 
+def _sd_decimals(sd):
+    """Decimals that give a (positive, finite) SD at least one significant digit, at most MAX_DECIMALS."""
+    return min(max(0, -math.floor(math.log10(sd))), MAX_DECIMALS)
+
+
 def cell(stat):
-    """``mean ± SD`` to the decimals of 3 significant digits of the larger (``mean (n=1)`` for one
-    run); the count of null runs."""
+    """``mean ± SD`` to the decimals of the mean's three significant digits, or more where the SD
+    needs them for a significant digit of its own (``mean (n=1)`` for one run); the count of null
+    runs."""
     if stat['mean'] is None:
         return f'null ({stat["null"]}/{stat["null"]})'
     if stat['sd'] is None:                     # one run: no SD
         text = f'{fmt(stat["mean"], _decimals(stat["mean"]))} (n=1)'
         return text + (f' ({stat["null"]} null)' if stat['null'] else '')
-    d = _decimals(stat['mean']) if not stat['sd'] else min(_decimals(stat['mean']), _decimals(stat['sd']))
+    d = _decimals(stat['mean'])
+    if stat['sd'] > 0 and math.isfinite(stat['sd']):
+        d = max(d, _sd_decimals(stat['sd']))
     text = f'{fmt(stat["mean"], d)} ± {fmt(stat["sd"], d)}'
     return text + (f' (n={stat["n"]}, {stat["null"]} null)' if stat['null'] else '')
 
@@ -123,6 +134,11 @@ def markdown_tables(summary, heading='###'):
     return lines
 
 
+def _table_text(text):
+    """``text`` for a markdown table cell: its ``|`` escaped, which would end the cell."""
+    return text.replace('|', '\\|')
+
+
 def write_report(out, summary_doc, figures=()):
     """Write ``out/report.md`` from the summary document and the figure paths."""
     out = Path(out)
@@ -143,7 +159,7 @@ def write_report(out, summary_doc, figures=()):
         lines += [f'![{Path(f).stem}]({Path(f).relative_to(out).as_posix()})' for f in figures]
         lines.append('')
     lines += ['## Metric definitions', '', '| metric | unit | definition |', '|---|---|---|']
-    lines += [f'| {d["label"]} (`{k}`) | {d["unit"]} | {d["definition"]} |'
+    lines += [f'| {d["label"]} (`{k}`) | {d["unit"]} | {_table_text(d["definition"])} |'
               for k, d in summary_doc['metric_definitions'].items()]
     lines += ['', 'Thresholds: ' + ', '.join(f'{k} = {v:g}' for k, v in summary_doc['thresholds'].items()) + '.',
               '']
