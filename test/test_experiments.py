@@ -67,6 +67,8 @@ def test_summary_report_and_figures_are_written(all_short):
     assert walk['ahm']['metrics']['distance_x']['n'] == 1
     report = (all_short / 'report.md').read_text()
     assert '2.34 ± 0.01' in report and 'sim.motor_noise_rad' in report and 'adaptation time' in report
+    cot = next(line for line in report.splitlines() if line.startswith('| cost of transport (`'))
+    assert cot.count(' | ') == 2 and '\\|tau*omega\\|' in cot                # one cell, its | escaped
     for name in ('bars', 'gait_walk', 'paths_damage_r2l3', 'hormone_damage_r2r3l3'):
         assert (all_short / 'figures' / f'{name}.png').stat().st_size > 1000
 
@@ -79,6 +81,37 @@ def test_rerun_skips_finished_runs_and_redoes_a_missing_one(all_short, capsys):
     assert '1 run(s) done, 8 skipped' in capsys.readouterr().err
     assert csv.stat().st_mtime_ns == before
     assert (all_short / 'walk' / 'ahm' / 'seed_0.json').is_file()
+
+
+@pytest.mark.parametrize('damage', [
+    lambda b: b[:len(b) // 2],                                    # cut mid-row (an interrupted copy)
+    lambda b: b[:b.index(b'\n', len(b) // 2) + 1],                 # cut at a row's end
+    lambda b: b.replace(b'0.1,', b'0.2,', 1),                      # edited
+])
+def test_a_damaged_csv_is_not_taken_for_finished_and_is_run_again(tmp_path, capsys, damage):
+    args = ['walk', '--mechanism', 'ahm', '--duration', '2', '--repeats', '2', '--jobs', '1', '--out', str(tmp_path)]
+    assert main(args) == 0
+    csv = tmp_path / 'walk' / 'ahm' / 'seed_0.csv'
+    good = csv.read_bytes()
+    csv.write_bytes(damage(good))
+    assert [d['seed'] for d in runner.load_runs(tmp_path)] == [1]      # the summary leaves it out
+    assert main(args) == 0                                            # figures drawn: no traceback
+    assert '1 run(s) done, 1 skipped' in capsys.readouterr().err
+    assert csv.read_bytes() == good
+
+
+def test_a_run_json_without_a_digest_is_checked_by_its_row_count(tmp_path):
+    args = ['walk', '--mechanism', 'ahm', '--duration', '1', '--repeats', '1', '--jobs', '1', '--no-figures',
+            '--out', str(tmp_path)]
+    assert main(args) == 0
+    spec = build_runs('walk', ['ahm'], 1, 1.0)[0]
+    csv, path, _ = runner.paths(tmp_path, spec)
+    doc = json.loads(path.read_text())
+    del doc['csv_sha256']                                             # as written before digests
+    path.write_text(json.dumps(doc))
+    assert runner.is_complete(tmp_path, spec)
+    csv.write_bytes(csv.read_bytes().rsplit(b'\n', 2)[0] + b'\n')       # one row short
+    assert not runner.is_complete(tmp_path, spec)
 
 
 def test_a_changed_config_is_not_taken_for_finished(tmp_path):
@@ -171,6 +204,9 @@ def test_gif_of_one_run_is_written_and_small(tmp_path):
     (['sweep', '--scenario', 'walk'], 'at least one --set'),
     (['walk', '--repeats', '0'], 'at least 1'),
     (['walk', '--jobs', '0'], 'at least 1'),
+    (['walk', '--duration', '3', '--damage-at', '-5'], 'walk has no damage'),            # would be ignored
+    (['sweep', '--set', 'hormone.gamma=0.001', '--damage-at', '1'], 'sweep --scenario walk has no damage'),
+    (['damage', '--duration', '3', '--damage-at', 'nan'], 'finite number of seconds, got nan'),
 ])
 def test_bad_input_exits_2_with_a_message_and_writes_nothing(tmp_path, capsys, args, message):
     out = tmp_path / 'out'

@@ -31,8 +31,9 @@ def parser():
     common.add_argument('--repeats', type=int, default=None,
                         help='seeds per mechanism (default: walk 10, damage 5, sweep 3)')
     common.add_argument('--duration', type=float, default=DEFAULT_DURATION, help='s per run (default 300)')
-    common.add_argument('--damage-at', type=float, default=DEFAULT_DAMAGE_AT,
-                        help='s, when the damage scenarios disable legs (default 90)')
+    common.add_argument('--damage-at', type=float, default=None,
+                        help=f's, when the damage scenarios disable legs (default {DEFAULT_DAMAGE_AT:g}; '
+                             'refused for walk, which has none)')
     common.add_argument('--seed', type=int, default=0, help='first seed; repeat k uses seed+k (default 0)')
     common.add_argument('--jobs', type=int, default=os.cpu_count() or 1, help='worker processes (default: all cores)')
     common.add_argument('--out', type=_directory, default=Path('results'), help='output directory (default results)')

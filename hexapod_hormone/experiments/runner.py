@@ -2,10 +2,12 @@
 
 Each worker process builds its own World. A run writes ``seed_<k>.csv`` and then ``seed_<k>.json``,
 each to a temporary file moved into place with ``os.replace``: a run is complete when its JSON
-exists and holds the same config and duration, and a re-run skips it. Ctrl-C stops the workers;
+exists, holds the same config and duration and the digest of the CSV beside it, and a re-run
+skips it. Ctrl-C stops the workers;
 every run finished before it stays on disk. A worker process that dies (killed, or ended inside
 PyBullet) fails the runs it had not finished, instead of leaving the others waiting for them.
 """
+import hashlib
 import json
 import multiprocessing
 import os
@@ -70,13 +72,31 @@ def paths(out, spec):
     return base.with_suffix('.csv'), base.with_suffix('.json'), base.with_suffix('.gif')
 
 
+def csv_digest(path):
+    """SHA-256 of a run CSV's bytes (hex), as its JSON records it."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def csv_intact(csv_path, doc):
+    """Whether ``csv_path`` is the CSV the JSON document ``doc`` was written with: its digest, or for
+    a JSON written before digests were recorded, one line per recorded step after the header."""
+    try:
+        if 'csv_sha256' in doc:
+            return csv_digest(csv_path) == doc['csv_sha256']
+        data = Path(csv_path).read_bytes()
+    except OSError:
+        return False
+    return data.endswith(b'\n') and data.count(b'\n') == doc.get('steps', -1) + 1
+
+
 def is_complete(out, spec, gif=False):
-    """True if the run's CSV and JSON exist and the JSON has this config and duration (and GIF if asked)."""
+    """True if the run's JSON has this config and duration and its CSV is the one it was written
+    with (and the GIF exists if asked): a truncated or edited CSV is run again."""
     csv_path, _, gif_path = paths(out, spec)
-    if not csv_path.is_file() or (gif and not gif_path.is_file()):
+    if gif and not gif_path.is_file():
         return False
     doc = _finished_doc(out, spec)
-    return doc is not None and not differences(doc, spec)
+    return doc is not None and not differences(doc, spec) and csv_intact(csv_path, doc)
 
 
 def _finished_doc(out, spec):
@@ -179,6 +199,7 @@ def execute(spec, out, gif=False):
     if gif:
         save_gif(gif_path, frames)
     write_csv(csv_path, traj.data)
+    doc['csv_sha256'] = csv_digest(csv_path)
     write_json(json_path, doc)          # last: the JSON marks the run complete
     return doc
 
@@ -257,8 +278,11 @@ def run_specs(specs, out, jobs=None, gif_spec=None, progress=True):
         bar.update(f'{spec.relpath} (FAILED)')
 
     if jobs == 1:
-        for task in tasks:
-            done(*_worker(task))
+        try:
+            for task in tasks:
+                done(*_worker(task))
+        finally:
+            _remove_partial(out)
         return len(todo) - len(failed), skipped, failed
     pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context('spawn'), initializer=_ignore_sigint)
     try:
@@ -288,8 +312,8 @@ def _remove_partial(out):
 
 
 def load_runs(out):
-    """Every finished run's JSON document under ``out`` whose CSV is there too (sorted by scenario,
-    mechanism, seed)."""
+    """Every finished run's JSON document under ``out`` whose CSV is there and intact (sorted by
+    scenario, mechanism, seed)."""
     docs = []
     for path in sorted(Path(out).rglob('seed_*.json')):
         try:
@@ -297,7 +321,7 @@ def load_runs(out):
         except (OSError, ValueError):
             continue
         csv_path = path.with_suffix('.csv')
-        if {'scenario', 'mechanism', 'seed', 'metrics'} <= set(doc) and csv_path.is_file():  # as is_complete
+        if {'scenario', 'mechanism', 'seed', 'metrics'} <= set(doc) and csv_intact(csv_path, doc):  # as is_complete
             doc['_csv'] = str(csv_path)
             docs.append(doc)
     return sorted(docs, key=lambda d: (d['scenario'], d['mechanism'], d['seed']))

@@ -125,12 +125,28 @@ def _point_name(point):
     return name
 
 
-def build_runs(command, mechanisms, repeats=None, duration=DEFAULT_DURATION, damage_at=DEFAULT_DAMAGE_AT,
+def _damage_instant(command, sweep_scenario, damage_at):
+    """``damage_at`` (DEFAULT_DAMAGE_AT if None); ValueError if given where no scenario has damage."""
+    if damage_at is None:
+        return DEFAULT_DAMAGE_AT
+    what = f'sweep --scenario {sweep_scenario}' if command == 'sweep' else command
+    names = (sweep_scenario,) if command == 'sweep' else COMMANDS.get(command, ())
+    if not any(SCENARIOS[n].damaged for n in names if n in SCENARIOS):
+        damaged = '|'.join(n for n, sc in SCENARIOS.items() if sc.damaged)
+        raise ValueError(f'--damage-at: {what} has no damage; it applies to damage, all and sweep --scenario {damaged}')
+    if not math.isfinite(damage_at):
+        raise ValueError(f'--damage-at must be a finite number of seconds, got {damage_at:g}')
+    return damage_at
+
+
+def build_runs(command, mechanisms, repeats=None, duration=DEFAULT_DURATION, damage_at=None,
                seed=0, config_path=None, assignments=None, sweep_scenario='walk'):
     """Every :class:`RunSpec` of a command; ValueError (nothing run) on any bad input.
 
     ``assignments`` are ``--set`` items: for ``sweep`` they span the grid (each key a list of values),
-    for the other commands each key takes one value and overrides the config.
+    for the other commands each key takes one value and overrides the config. ``damage_at`` None is
+    DEFAULT_DAMAGE_AT; a value given for commands without a damage scenario is refused (it would be
+    ignored).
     """
     if command not in (*COMMANDS, 'sweep'):
         raise ValueError(f'unknown scenario {command!r}; expected one of {", ".join((*COMMANDS, "sweep"))}')
@@ -144,6 +160,7 @@ def build_runs(command, mechanisms, repeats=None, duration=DEFAULT_DURATION, dam
     if seed < 0:
         raise ValueError(f'--seed must be non-negative, got {seed}')
     grid = parse_assignments(assignments)
+    damage_at = _damage_instant(command, sweep_scenario, damage_at)
     if command == 'sweep':
         if sweep_scenario not in SCENARIOS:
             raise ValueError(f'unknown sweep scenario {sweep_scenario!r}; expected one of {", ".join(SCENARIOS)}')
