@@ -106,6 +106,27 @@ def test_binary_contact_signal_thresholds_force():
     assert gland.contact_signal([0.0, 1.9, 2.1, 50.0, 2.0, 0.0]).tolist() == [0, 0, 1, 1, 0, 0]
 
 
+@pytest.mark.parametrize('switch', [
+    {'contact_signal': 'binary'},
+    {'contact_signal': 'binary', 'contact_threshold': 20.0},
+])
+def test_a_live_change_of_contact_signal_applies_to_the_whole_window(switch):
+    """The gland node takes contact_signal and contact_threshold live: from the next update on, the
+    correlations are those of a gland that had used the new signal all along (no mixed window)."""
+    rng = np.random.default_rng(3)
+    contact, ctr = healthy_window(n=80)
+    contact = contact * rng.uniform(0.5, 1.5, contact.shape)      # forces vary; binary contact does not
+    changed, reference = HormoneGland(HormoneConfig(), 'iahm'), HormoneGland(HormoneConfig(**switch), 'iahm')
+    enabled = [True, True, True, True, False, True]
+    for k, (c, u) in enumerate(zip(contact, ctr)):
+        if k == 60:
+            changed.config = HormoneConfig(**switch)
+        changed.update(c, u, None, enabled)
+        reference.update(c, u, None, enabled)
+    assert changed.correlations.tolist() == reference.correlations.tolist()
+    assert changed.stimulus == reference.stimulus
+
+
 def test_window_is_zero_padded_at_start():
     contact, ctr = healthy_window(n=10)
     gland = HormoneGland(HormoneConfig(), 'iahm')

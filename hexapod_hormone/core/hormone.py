@@ -60,7 +60,10 @@ class HormoneGland:
         self.reset()
 
     def reset(self):
-        """Back to H_C(0) = 0 with an all-zero window (columns: six contact signals, six CTr commands)."""
+        """Back to H_C(0) = 0 with an all-zero window (columns: six foot contact forces, 0 for a
+        disabled leg, and six CTr commands). The window keeps forces, not the contact signal, so a
+        change of ``contact_signal`` or ``contact_threshold`` (a live parameter of the gland node)
+        applies to the whole window at once instead of mixing two signals in one correlation."""
         self._window = np.zeros((self.config.window, 2 * NUM_LEGS))
         self._next = 0
         self.correlations = np.zeros(NUM_LEGS)
@@ -75,17 +78,23 @@ class HormoneGland:
             return (contacts > self.config.contact_threshold).astype(float)
         return contacts
 
+    def _signal_window(self):
+        """The window with its contact columns as the contact signal."""
+        if self.config.contact_signal == 'force':
+            return self._window
+        return np.concatenate([self.contact_signal(self._window[:, :NUM_LEGS]), self._window[:, NUM_LEGS:]], axis=1)
+
     def update(self, contacts, ctr_commands=None, receptors=None, enabled=None):
         """Advance one control step; returns H_C(t).
 
         ``ctr_commands`` None (the first step, no command applied yet) records no sample.
         ``receptors`` None means none bound. A disabled leg's contact counts as 0 (MODEL.md §4).
         """
-        signal = self.contact_signal(contacts)
+        force = np.asarray(contacts, dtype=float)
         if enabled is not None:
-            signal = np.where(np.asarray(enabled, dtype=bool), signal, 0.0)
+            force = np.where(np.asarray(enabled, dtype=bool), force, 0.0)
         if ctr_commands is not None:
-            self._window[self._next, :NUM_LEGS] = signal
+            self._window[self._next, :NUM_LEGS] = force
             self._window[self._next, NUM_LEGS:] = ctr_commands
             self._next = (self._next + 1) % self.config.window
         self.stimulus = self._stimulus()
@@ -96,7 +105,7 @@ class HormoneGland:
 
     def _stimulus(self):
         """H_G(t): mean (or clipped sum) over legs of |r(contact_i, CTr_i)| over the window."""
-        self.correlations = abs_pearson(self._window)
+        self.correlations = abs_pearson(self._signal_window())
         if self.config.stimulus_reduction == 'sum':
             return float(min(self.correlations.sum(), 1.0))
         return float(self.correlations.mean())
