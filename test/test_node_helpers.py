@@ -250,6 +250,40 @@ def test_parameter_argument_refuses_parameters_files_that_disagree(tmp_path):
                                    '--params-file', str(tmp_path / 'b.yaml')])
 
 
+LEGS_FILE = ''.join(f'cpg_{leg}:\n  ros__parameters:\n    leg: {leg}\n' for leg in ('L1', 'L2', 'R3'))
+
+
+@pytest.mark.parametrize('text,remaps,value', [
+    (LEGS_FILE, ['__node:=cpg_L2'], 'L2'),                                    # one file, a section per node
+    (LEGS_FILE, ['cpg_node:__node:=cpg_R3'], 'R3'),                           # a remap for this node only
+    ('/**:\n  ros__parameters:\n    leg: L1\n', ['__node:=anything'], 'L1'),  # every node
+    ('/*/cpg_L1:\n  ros__parameters:\n    leg: L1\n', ['__node:=cpg_L1', '__ns:=/robot'], 'L1'),
+    ('/**/cpg_L1:\n  ros__parameters:\n    leg: L1\n', ['__node:=cpg_L1', '__ns:=/a/b'], 'L1'),
+    ('robot:\n  cpg_L1:\n    ros__parameters:\n      leg: L1\n', ['__node:=cpg_L1', '__ns:=/robot'], 'L1'),
+    ('/robot/cpg_L1:\n  ros__parameters:\n    leg: L1\n', ['__node:=cpg_L1'], ''),   # another namespace
+    (LEGS_FILE, ['__node:=cpg_R1'], ''),                                      # no section for it
+])
+def test_parameter_argument_reads_the_sections_for_the_remapped_node(tmp_path, text, remaps, value):
+    (tmp_path / 'p.yaml').write_text(text)
+    argv = ['cpg_node', '--ros-args', '--params-file', str(tmp_path / 'p.yaml')]
+    for remap in remaps:
+        argv += ['-r', remap]
+    assert parameter_argument('leg', argv) == value
+
+
+@pytest.mark.parametrize('text,remaps,message', [
+    (LEGS_FILE, [], 'give L1, L2, R3; choose one'),                          # which node is this?
+    ('/**:\n  ros__parameters:\n    leg: R3\n' + LEGS_FILE, ['__node:=cpg_L2'], 'give L2, R3 for /cpg_L2'),
+])
+def test_parameter_argument_refuses_sections_that_disagree_for_the_node(tmp_path, text, remaps, message):
+    (tmp_path / 'p.yaml').write_text(text)
+    argv = ['cpg_node', '--ros-args', '--params-file', str(tmp_path / 'p.yaml')]
+    for remap in remaps:
+        argv += ['--remap', remap]
+    with pytest.raises(StartupError, match=message):
+        parameter_argument('leg', argv)
+
+
 @pytest.mark.parametrize('schedule, steps, disabled, held', [
     ('3:R2,L3', [2.9, 3.0], [], [False, True]),               # holds at the step that reaches 3 s
     ('3:R2,L3', [3.0], ['L3', 'R2'], [False]),                # already so (a service did it): no hold

@@ -1,6 +1,7 @@
 """The Jazzy entry-point pattern shared by every executable."""
 import faulthandler
 import os
+import re
 import signal
 import sys
 
@@ -98,43 +99,63 @@ def _teardown(node, executor):
 
 def parameter_argument(name, argv=None):
     """The value of parameter ``name`` among the command-line ROS arguments, or '': ``-p name:=value``
-    (or ``--param``) if given, else ``name`` in any node section of a ``--params-file`` (launch_ros
-    passes ``Node(parameters=[{...}])`` that way). Raises StartupError if the files disagree.
+    (or ``--param``) if given, else ``name`` in the node sections of the ``--params-file`` files
+    (launch_ros passes ``Node(parameters=[{...}])`` that way) that apply to this node: with a
+    ``-r __node:=NAME`` remap (launch_ros' ``name=``), the sections whose node pattern matches its
+    fully qualified name (``/**``, ``NAME``, ``/ns/NAME``, wildcards), else every section. Raises
+    StartupError if those sections disagree.
 
     For a parameter needed before the node exists (``leg`` names the CPG node). A short-lived probe
     node would do, but creating and destroying one at start-up sometimes hangs inside rclpy.
     """
     args = sys.argv if argv is None else argv
-    value, files = '', []
+    value, files, remaps = '', [], {}
     for flag, item in zip(args, args[1:]):
         if flag in ('-p', '--param') and item.startswith(f'{name}:='):
             value = item[len(name) + 2:]
         elif flag == '--params-file':
             files.append(item)
+        elif flag in ('-r', '--remap'):
+            key, _, target = item.rpartition(':=')
+            remaps[key.rpartition(':')[2]] = target       # ``node:__node:=x`` applies to node, taken as is
     if value:
         return value
-    found = {str(v) for path in files for v in _file_values(path, name)}
+    node = remaps.get('__node')
+    fqn = None if node is None else f'{remaps.get("__ns", "/").rstrip("/")}/{node}'
+    found = {str(v) for path in files for v in _file_values(path, name, fqn)}
     if len(found) > 1:
-        raise StartupError(f'parameter {name}: the parameters files give {", ".join(sorted(found))}; '
-                           f'choose one with -p {name}:=...')
+        raise StartupError(f'parameter {name}: the parameters files give {", ".join(sorted(found))}'
+                           f'{"" if fqn is None else f" for {fqn}"}; choose one with -p {name}:=...')
     return found.pop() if found else ''
 
 
-def _file_values(path, name):
-    """Values of ``name`` in every ``ros__parameters`` block of a parameters file (any nesting of
-    namespace and node sections); none if the file cannot be read (rclpy reports that itself)."""
+def _applies(keys, fqn):
+    """Whether a ``ros__parameters`` block under the section ``keys`` (outermost first) is for the
+    node ``fqn`` (None: any node), as rcl matches them: each key is a name or a namespace path, a
+    ``*`` token stands for one name and ``**`` for any number."""
+    if fqn is None:
+        return True
+    tokens = [t for key in keys for t in str(key).split('/') if t]
+    pattern = ''.join('(/[^/]+)*' if t == '**' else '/[^/]+' if t == '*' else '/' + re.escape(t) for t in tokens)
+    return re.fullmatch(pattern, fqn) is not None
+
+
+def _file_values(path, name, fqn=None):
+    """Values of ``name`` in the ``ros__parameters`` blocks of a parameters file that apply to
+    ``fqn`` (any nesting of namespace and node sections); none if the file cannot be read (rclpy
+    reports that itself)."""
     try:
         with open(path) as f:
             doc = yaml.safe_load(f)
     except (OSError, yaml.YAMLError):
         return []
-    values, sections = [], [doc]
+    values, sections = [], [((), doc)]
     while sections:
-        section = sections.pop()
+        keys, section = sections.pop()
         if not isinstance(section, dict):
             continue
         params = section.get('ros__parameters')
-        if isinstance(params, dict) and name in params:
+        if isinstance(params, dict) and name in params and _applies(keys, fqn):
             values.append(params[name])
-        sections.extend(v for k, v in section.items() if k != 'ros__parameters')
+        sections.extend((keys + (k,), v) for k, v in section.items() if k != 'ros__parameters')
     return values
