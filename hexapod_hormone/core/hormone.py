@@ -34,7 +34,8 @@ def concentration_step(previous, stimulus, bound, config, binding_on=True):
     """One step of Eq. 1 / Eq. 2, with H_R = gamma*H_C(t-1)*sum_i R_i (Eq. 3); returns (H_C, H_R).
 
     clearance (default): H_C = clip01(H - beta*H + alpha*H_G - H_R);
-    retention (literal Eq. 1/2): H_C = clip01(beta*H + alpha*H_G - H_R). AHM: no H_R term.
+    retention (Eq. 1/2 with beta as written, the decay only: H_R keeps MODEL.md's H_C(t-1) factor):
+    H_C = clip01(beta*H + alpha*H_G - H_R). AHM: no H_R term.
     """
     binding = config.gamma * previous * bound if binding_on else 0.0
     kept = previous - config.beta * previous if config.decay_convention == 'clearance' else config.beta * previous
