@@ -22,7 +22,7 @@ from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
 from launch_ros.actions import Node
 
-from hexapod_hormone.core.config import (default_config_path, late_damage, load_config, parse_value,
+from hexapod_hormone.core.config import (default_config_path, last_step_time, late_damage, load_config, parse_value,
                                          write_params_file)
 from hexapod_hormone.core.legs import LEGS
 from hexapod_hormone.nodes import interface as ifc
@@ -80,9 +80,10 @@ def parameters_file(values, changes):
     source = Path(values.get('params_file', '').strip() or default_config_path())
     config = load_config(source, changes)          # refuses a bad file, key or value
     duration = values.get('duration', '').strip()
-    late = late_damage(config.damage.schedule, float(duration)) if duration else None
+    late = late_damage(config.damage.schedule, float(duration), config.control_period) if duration else None
     if late is not None:
-        raise ValueError(f'damage at t = {late:g} s comes after the end of the run (duration {duration})')
+        raise ValueError(f'damage at t = {late:g} s comes after the last recorded step of the run (t = '
+                         f'{last_step_time(float(duration), config.control_period):g} s for duration {duration})')
     record = values.get('record', '').strip()
     if record:
         Path(record).parent.mkdir(parents=True, exist_ok=True)

@@ -117,13 +117,26 @@ fi
 out="${out:-$PWD/runs/$(date +%Y%m%d-%H%M%S)-$mechanism}"
 record="${record:-$out/record.csv}"
 params="$out/params.yaml"
+made=()   # the outermost directories make_dir created, removed again if the run cannot start
+make_dir() {  # make_dir DIR: mkdir -p DIR
+  local top="$1"
+  while [ ! -e "$(dirname "$top")" ]; do top="$(dirname "$top")"; done
+  [ -e "$top" ] || made+=("$top")
+  mkdir -p "$1"
+}
+unmake_dirs() {  # only the empty directories make_dir left: nothing else was written yet
+  local dir
+  for dir in "${made[@]+"${made[@]}"}"; do find "$dir" -depth -type d -empty -delete 2>/dev/null || true; done
+}
 problem=""
 if [ -e "$record" ]; then problem="$record exists and a record is never overwritten: choose another --out or --record"
 elif [ -e "$params" ] || [ -e "$out/logs" ]; then problem="$out already holds a run (params.yaml, logs/): choose another --out"
-elif ! { mkdir -p "$(dirname "$record")" && mkdir -p "$out/logs"; }; then problem="cannot create $(dirname "$record") or $out"
+elif ! make_dir "$out/logs"; then problem="cannot create the run folder $out"
+elif ! make_dir "$(dirname "$record")"; then problem="cannot create $(dirname "$record") for --record"
 fi
-[ -z "$problem" ] || fail "$problem"
+if [ -n "$problem" ]; then unmake_dirs; fail "$problem"; fi
 mv "$merged" "$params"
+chmod "$(printf '%o' $((0666 & ~0$(umask))))" "$params"   # mktemp made it private; the run's other files are not
 
 pids=() names=()
 start() {  # start NAME EXE ARGS...: a background process logging to logs/NAME.log

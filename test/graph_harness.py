@@ -38,6 +38,14 @@ COLCON = ROOT / '.venv' / 'bin' / 'colcon' if (ROOT / '.venv' / 'bin' / 'colcon'
 _domains = itertools.count()
 
 
+def wait_until(predicate, timeout):
+    """Poll ``predicate`` every 50 ms until it holds or ``timeout`` s have passed; returns whether it holds."""
+    deadline = time.monotonic() + timeout
+    while not predicate() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return bool(predicate())
+
+
 def new_domain():
     """The next domain of this run's block (ROS_DOMAIN_ID + 1 .. + 9, cycling: graphs run one after
     another and are stopped before the next starts)."""

@@ -190,7 +190,8 @@ def test_gif_of_one_run_is_written_and_small(tmp_path):
     (['damage', '--duration', '3', '--damage-at', '2.95'], 'at most 2.9 s, the last recorded step of 3 s'),
     (['damage', '--duration', '1.24', '--damage-at', '1.14'], 'at most 1.1 s'),   # 12 steps: last t = 1.1
     (['damage', '--duration', '2', '--damage-at', '1.8', '--set', 'control_period=0.5'], 'at most 1.5 s'),
-    (['walk', '--duration', '0.04'], 'shorter than one control period (0.1 s)'),
+    (['walk', '--duration', '0.04'], 'shorter than two control steps (0.2 s)'),
+    (['walk', '--duration', '0.1'], 'shorter than two control steps (0.2 s)'),   # one row: no speed, no figure
     (['walk', '--duration', 'inf'], 'positive, finite'),
     (['walk', '--duration', 'nan'], 'positive, finite'),
     (['walk', '--duration', '1e308'], 'more than 1e+07 control steps of 0.1 s'),
@@ -206,7 +207,8 @@ def test_gif_of_one_run_is_written_and_small(tmp_path):
     (['walk', '--jobs', '0'], 'at least 1'),
     (['walk', '--duration', '3', '--damage-at', '-5'], 'walk has no damage'),            # would be ignored
     (['sweep', '--set', 'hormone.gamma=0.001', '--damage-at', '1'], 'sweep --scenario walk has no damage'),
-    (['damage', '--duration', '3', '--damage-at', 'nan'], 'finite number of seconds, got nan'),
+    (['damage', '--duration', '3', '--damage-at', 'nan'], '--damage-at nan s must be inside the run'),
+    (['damage', '--duration', '3', '--damage-at', '-1'], '--damage-at -1 s must be inside the run'),   # not schedule text
 ])
 def test_bad_input_exits_2_with_a_message_and_writes_nothing(tmp_path, capsys, args, message):
     out = tmp_path / 'out'

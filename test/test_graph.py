@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import SetBool, Trigger
 
-from graph_harness import EXECUTABLES, Graph, Probe, assert_stopped_cleanly, ros_env
+from graph_harness import EXECUTABLES, Graph, Probe, assert_stopped_cleanly, ros_env, wait_until
 from hexapod_hormone.core.config import Config
 from hexapod_hormone.core.legs import LEGS, joint_names
 from hexapod_hormone.sim.world import World
@@ -127,7 +127,7 @@ def test_disable_r2_lifts_its_foot_within_one_second_and_false_restores_it(graph
 
 
 def test_disabling_a_disabled_leg_succeeds_and_says_so(graph):
-    _, probe = graph
+    g, probe = graph
     probe.call(SetBool, '/hexapod/L3/disable', SetBool.Request(data=True))
     again = probe.call(SetBool, '/hexapod/L3/disable', SetBool.Request(data=True))
     assert again.success and again.message == 'L3 was already disabled; nothing changed'
@@ -135,6 +135,7 @@ def test_disabling_a_disabled_leg_succeeds_and_says_so(graph):
     assert status.message == 'disabled: L3; mode: lifted'
     restored = probe.call(Trigger, '/damage_injector/restore_all', Trigger.Request())
     assert restored.success and restored.message == 'restored L3'
+    assert wait_until(lambda: 'restore_all: restored L3' in g.log('damage_injector'), timeout=5)   # logged
     assert probe.call(Trigger, '/damage_injector/status', Trigger.Request()).message == \
         'disabled: none; mode: lifted'
 

@@ -14,7 +14,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
 
-from graph_harness import EXECUTABLES, ROOT, Graph, Probe, assert_stopped_cleanly, fake_ros2, new_domain, ros_env
+from graph_harness import (EXECUTABLES, ROOT, Graph, Probe, assert_stopped_cleanly, fake_ros2, new_domain, ros_env,
+                           wait_until)
 from hexapod_hormone.core.legs import LEGS
 from hexapod_hormone.nodes.damage_hold import WAIT_S
 from hexapod_hormone.nodes.interface import LATCHED
@@ -35,13 +36,6 @@ def rows_with_r2_disabled(record):
     except FileNotFoundError:
         return 0
     return sum(1 for row in rows if row.split(',')[column] == '0.0')
-
-
-def wait_until(predicate, timeout):
-    """Poll ``predicate`` every 50 ms until it holds or ``timeout`` s have passed."""
-    deadline = time.monotonic() + timeout
-    while not predicate() and time.monotonic() < deadline:
-        time.sleep(0.05)
 
 
 def process_alive(pid):
@@ -167,7 +161,9 @@ def test_alive_tells_a_running_process_from_a_zombie_and_a_gone_one(tmp_path):
     (['--bogus'], 'unknown option --bogus'),
     (['--mechanism', 'walk'], "mechanism: 'walk' is not one of ahm, iahm, tripod"),
     (['--record', '/proc/no/record.csv'], 'cannot create'),
-    (['--duration', '5', '--damage', '2:R2;7.5:'], 'damage at t = 7.5 s comes after the end of the run (--duration 5)'),
+    (['--duration', '5', '--damage', '2:R2;7.5:'], 'damage at t = 7.5 s comes after the last recorded step of the '
+                                                   'run (t = 4.9 s for --duration 5)'),
+    (['--duration', '6', '--damage', '6:R2'], 'damage at t = 6 s comes after the last recorded step'),   # never recorded
     (['--duration', '0.15'], '--duration 0.15 s is shorter than two control steps (0.2 s)'),
     (['--domain-id', 'abc'], "the domain id must be an integer from 0 to 232 (where Fast DDS' ports end), got 'abc'"),
     (['--domain-id', '999'], "got '999'"),
@@ -182,6 +178,19 @@ def test_bad_launch_arguments_are_refused_with_exit_2_before_anything_starts(tmp
                             env=env, capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and message in result.stderr, result.stdout + result.stderr
     assert not (tmp_path / 'run').exists() and 'Traceback' not in result.stderr
+
+
+@pytest.mark.parametrize('out,record,message', [
+    ('afile', 'new/deep/x.csv', 'cannot create the run folder afile'),          # --out is a file
+    ('run', 'afile/x.csv', 'cannot create afile for --record'),
+])
+def test_a_run_folder_that_cannot_be_made_leaves_no_folder_behind(tmp_path, out, record, message):
+    """--record's folders were made before the run folder failed, and stayed."""
+    (tmp_path / 'afile').write_text('kept\n')
+    result = subprocess.run([str(ROOT / 'scripts' / 'launch.sh'), '--out', out, '--record', record], cwd=tmp_path,
+                            env=ros_env(new_domain()), capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and message in result.stderr, result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['afile'] and (tmp_path / 'afile').read_text() == 'kept\n'
 
 
 @pytest.mark.parametrize('args', [[], ['--record', 'new/sub/record.csv']])
@@ -244,6 +253,8 @@ def test_a_config_files_values_stand_and_the_default_damage_fits_a_short_run(tmp
     assert 'recording to ' in graph.log('recorder') and 'until t = 2 s' in graph.log('recorder')
     config = load_config(tmp_path / 'run' / 'params.yaml')
     assert (config.mechanism, config.damage.schedule) == (mechanism, damage)
+    modes = {p.name: p.stat().st_mode & 0o777 for p in (tmp_path / 'run').iterdir() if p.is_file()}
+    assert len(set(modes.values())) == 1, modes     # params.yaml is not private (mktemp's 0600)
     record = load_record(tmp_path / 'run' / 'record.csv')
     for leg in LEGS:
         assert list(record[f'enabled_{leg}'][record['t'] >= 1.0 - 1e-9]) == [0.0 if leg in legs else 1.0] * 10

@@ -125,7 +125,8 @@ def test_damage_none_clears_the_schedule_of_the_parameters_file(launch_file, tmp
     ({'record': 'RECORD', 'duration': '-1'}, "duration: '-1' is not a positive number"),
     ({'record': 'RECORD', 'duration': 'inf'}, "duration: 'inf' is not a positive number"),
     ({'record': 'RECORD', 'mechanism': 'walk'}, "mechanism: 'walk'"),
-    ({'record': 'RECORD', 'duration': '5', 'damage': '2:R2;7.5:'}, 'damage at t = 7.5 s comes after the end'),
+    ({'record': 'RECORD', 'duration': '5', 'damage': '2:R2;7.5:'}, 'damage at t = 7.5 s comes after the last recorded'),
+    ({'record': 'RECORD', 'duration': '5', 'damage': '5:R2'}, 'damage at t = 5 s comes after the last recorded'),
 ])
 def test_a_bad_argument_ends_the_launch_with_the_reason_and_writes_nothing(launch_file, tmp_path, monkeypatch,
                                                                           given, message):

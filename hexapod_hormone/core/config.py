@@ -245,9 +245,16 @@ def parse_schedule(text):
     return entries
 
 
-def late_damage(schedule, duration):
-    """The time of the first ``damage.schedule`` entry after ``duration`` s (the end of a run), or None."""
-    return next((t for t, _ in parse_schedule(schedule) if t > duration), None)
+def last_step_time(duration, control_period):
+    """Sim time of the last recorded step of a ``duration`` s run (its rows are t < duration)."""
+    return (round(duration / control_period) - 1) * control_period
+
+
+def late_damage(schedule, duration, control_period):
+    """The time of the first ``damage.schedule`` entry after the last recorded step of a
+    ``duration`` s run (which would never reach its record), or None."""
+    last = last_step_time(duration, control_period)
+    return next((t for t, _ in parse_schedule(schedule) if t > last + 1e-9), None)
 
 
 def from_flat(flat):
@@ -414,9 +421,10 @@ def _check_duration(config, duration):
     if duration < 2 * config.control_period - 1e-9:
         raise ValueError(f'--duration {duration:g} s is shorter than two control steps '
                          f'({2 * config.control_period:g} s): a record needs two rows for its summary')
-    late = late_damage(config.damage.schedule, duration)
+    late = late_damage(config.damage.schedule, duration, config.control_period)
     if late is not None:
-        raise ValueError(f'damage at t = {late:g} s comes after the end of the run (--duration {duration:g}); '
+        raise ValueError(f'damage at t = {late:g} s comes after the last recorded step of the run (t = '
+                         f'{last_step_time(duration, config.control_period):g} s for --duration {duration:g}); '
                          'give an earlier --damage time, or --damage none')
 
 

@@ -84,14 +84,15 @@ def damage_schedule(scenario, damage_at):
 
 
 def check_timing(duration, damage_at, control_period, damaged):
-    """ValueError unless the run records at least one step (at most MAX_STEPS) and the damage falls
+    """ValueError unless the run records at least two steps (at most MAX_STEPS) and the damage falls
     on a recorded one."""
     if not duration / control_period <= MAX_STEPS:
         raise ValueError(f'--duration {duration:g} s is more than {MAX_STEPS:g} control steps of '
                          f'{control_period:g} s')
     steps = round(duration / control_period)
-    if steps < 1:
-        raise ValueError(f'--duration {duration:g} s is shorter than one control period ({control_period:g} s)')
+    if steps < 2:
+        raise ValueError(f'--duration {duration:g} s is shorter than two control steps ({2 * control_period:g} s): '
+                         'a run needs two rows for its metrics')
     last = (steps - 1) * control_period          # time of the last recorded step
     if damaged and not 0 < damage_at <= last + 1e-9:
         raise ValueError(f'--damage-at {damage_at:g} s must be inside the run: after 0 and at most '
@@ -134,8 +135,8 @@ def _damage_instant(command, sweep_scenario, damage_at):
     if not any(SCENARIOS[n].damaged for n in names if n in SCENARIOS):
         damaged = '|'.join(n for n, sc in SCENARIOS.items() if sc.damaged)
         raise ValueError(f'--damage-at: {what} has no damage; it applies to damage, all and sweep --scenario {damaged}')
-    if not math.isfinite(damage_at):
-        raise ValueError(f'--damage-at must be a finite number of seconds, got {damage_at:g}')
+    if not (math.isfinite(damage_at) and damage_at > 0):
+        raise ValueError(f'--damage-at {damage_at:g} s must be inside the run: a finite time after 0')
     return damage_at
 
 

@@ -97,6 +97,7 @@ class DamageInjector(Node):
         self._set(set())
         response.success = True
         response.message = f'restored {", ".join(before)}' if before else 'all legs were already enabled'
+        self.get_logger().info(f'restore_all: {response.message}')
         return response
 
     def _on_status(self, request, response):
