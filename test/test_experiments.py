@@ -67,6 +67,7 @@ def test_summary_report_and_figures_are_written(all_short):
     assert walk['ahm']['metrics']['distance_x']['n'] == 1
     report = (all_short / 'report.md').read_text()
     assert '2.34 ± 0.01' in report and 'sim.motor_noise_rad' in report and 'adaptation time' in report
+    assert '| paper ahm (300 s runs) |' in report          # these runs are 3 s long
     cot = next(line for line in report.splitlines() if line.startswith('| cost of transport (`'))
     assert cot.count(' | ') == 2 and '\\|tau*omega\\|' in cot                # one cell, its | escaped
     for name in ('bars', 'gait_walk', 'paths_damage_r2l3', 'hormone_damage_r2r3l3'):

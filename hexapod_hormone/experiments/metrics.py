@@ -304,7 +304,8 @@ METRICS = (
            'H_C change at damage', True),
 )
 
-# What the paper reports (MODEL.md §7): (scenario, mechanism, metric) -> (mean, SD).
+# What the paper reports (MODEL.md §7): (scenario, mechanism, metric) -> (mean, SD), for 5-min runs.
+PAPER_DURATION = 300.0
 PAPER = {
     ('walk', 'ahm', 'distance_x'): (2.34, 0.01),
     ('walk', 'iahm', 'distance_x'): (7.74, 0.24),

@@ -120,7 +120,9 @@ def markdown_tables(summary, heading='###'):
         runs = ', '.join(f'{k} {v["runs"]}' for k, v in mechs.items())
         lines += [f'{heading} {scenario}', '', f'{_timing(mechs)}; runs: {runs}.', '']
         paper_mechs = [k for k, v in mechs.items() if v['paper']]
-        header = ['metric', 'unit', *mechs, *[f'paper {k}' for k in paper_mechs]]
+        other = any(v['durations'] != [m.PAPER_DURATION] for k, v in mechs.items() if k in paper_mechs)
+        header = ['metric', 'unit', *mechs,
+                  *[f'paper {k}' + (f' ({m.PAPER_DURATION:g} s runs)' if other else '') for k in paper_mechs]]
         lines += ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
         names = [mt for mt in m.METRICS if any(mt.name in v['metrics'] for v in mechs.values())]
         for mt in names:
