@@ -42,6 +42,7 @@
                                # positionGain = rate x physics step: 0.1 at 1/240 s, its default)
       foot_friction: 1.5
       ground_friction: 1.0
+      body_friction: 0.5       # trunk and leg segments (PyBullet's default); the belly bears weight after damage
       foot_stiffness: 30000.0  # N/m, soft rubber feet (0 = rigid contact)
       foot_damping: 300.0      # N s/m
       merge_fixed_links: true  # urdf/hexapod_merged.urdf (fixed links folded in) instead of hexapod.urdf

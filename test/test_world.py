@@ -224,7 +224,10 @@ def _bad_targets():
     return {'shape_5x3': STANCE[:5], 'flat_18': STANCE.ravel(), 'nan': nan, 'inf': inf,
             'text': 'forward', 'ragged': [[0, 0, 0]] * 5 + [[0, 0]],
             'unknown_leg': {**dict(zip(LEGS, STANCE)), 'X9': STANCE[0]}, 'missing_leg': partial,
-            'dict_row_shape': {**dict(zip(LEGS, STANCE)), 'L2': [0.1, 0.2]}}
+            'dict_row_shape': {**dict(zip(LEGS, STANCE)), 'L2': [0.1, 0.2]},
+            # numpy would take these as floats: text numbers, booleans, complex (imaginary part dropped)
+            'text_numbers': STANCE.astype(str), 'booleans': STANCE > 0, 'complex': STANCE + 0j,
+            'dict_text_row': {**dict(zip(LEGS, STANCE)), 'R1': ['0.1', '0.2', '0.3']}}
 
 
 @pytest.mark.parametrize('name', list(_bad_targets()))

@@ -83,6 +83,8 @@ class SimConfig:
                            '1/240 s)', 0.1, 10000.0)
     foot_friction: float = _f(1.5, 'lateral friction of the rubber feet', 0.0, 10.0)
     ground_friction: float = _f(1.0, 'lateral friction of the ground plane', 0.0, 10.0)
+    body_friction: float = _f(0.5, 'lateral friction of every robot link but the feet (trunk, belly, leg '
+                              'segments; PyBullet\'s default 0.5): the belly carries weight after damage', 0.0, 10.0)
     foot_stiffness: float = _f(3.0e4, 'foot-ground contact stiffness (rubber feet, N/m); 0 = rigid contact',
                                0.0, 1.0e7)
     foot_damping: float = _f(300.0, 'foot-ground contact damping (N s/m), used with foot_stiffness', 0.0, 1.0e5)

@@ -46,6 +46,16 @@ class Observation:
                                     # (NaN from a World made with measure_power=False)
 
 
+def _real(values):
+    """``values`` as a float array; TypeError unless they are real numbers (numpy would also take
+    text such as '0.1', booleans, and complex numbers, dropping their imaginary part)."""
+    array = np.asarray(values)
+    if array.dtype.kind not in 'iuf':
+        kind = {'U': 'text', 'S': 'text', 'b': 'boolean', 'c': 'complex'}.get(array.dtype.kind, 'non-numeric')
+        raise TypeError(f'{kind} values, expected real numbers')
+    return array.astype(float)
+
+
 def _frozen(array):
     array.flags.writeable = False
     return array
@@ -148,8 +158,11 @@ class World:
             self._foot_sphere[leg] = (list(spheres[0][5]), spheres[0][3][0])
         soft = {'contactStiffness': sim.foot_stiffness, 'contactDamping': sim.foot_damping} \
             if sim.foot_stiffness > 0 else {}
-        for link in self._foot_links:
-            p.changeDynamics(robot, link, lateralFriction=sim.foot_friction, physicsClientId=cid, **soft)
+        for link in range(-1, p.getNumJoints(robot, physicsClientId=cid)):
+            if link in self._foot_slot:
+                p.changeDynamics(robot, link, lateralFriction=sim.foot_friction, physicsClientId=cid, **soft)
+            else:
+                p.changeDynamics(robot, link, lateralFriction=sim.body_friction, physicsClientId=cid)
         self.mass = float(sum(p.getDynamicsInfo(robot, i, physicsClientId=cid)[0]
                               for i in range(-1, p.getNumJoints(robot, physicsClientId=cid))))
         info = p.getDynamicsInfo(robot, -1, physicsClientId=cid)
@@ -309,12 +322,12 @@ class World:
                 raise ValueError(f'targets lack leg(s) {", ".join(missing)}')
             rows = [targets[leg] for leg in LEGS]
             try:
-                array = np.array([np.asarray(r, dtype=float) for r in rows])
+                array = np.array([_real(r) for r in rows])
             except (TypeError, ValueError) as exc:
                 raise ValueError(f'targets are not numeric: {exc}') from None
         else:
             try:
-                array = np.array(targets, dtype=float)
+                array = _real(targets)
             except (TypeError, ValueError) as exc:
                 raise ValueError(f'targets are not a numeric (6, 3) array: {exc}') from None
         if array.shape != (NUM_LEGS, 3):
