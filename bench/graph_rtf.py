@@ -7,7 +7,8 @@
   taken once the record has its first row and once it reaches 90 % of the run, with how far the
   record then trailed /clock (a recorder that falls behind would make its rows' pace the wrong
   measure) and the time from the last row to launch.sh's exit (stopping the nodes, the summary
-  PNG); and the in-process closed loop over the same sim time (the graph's overhead as a ratio);
+  PNG); and the in-process closed loop over the same sim time with the sim node's World (no
+  joint-power readout, which no topic carries), so the ratio is the graph's overhead alone;
 - real-time mode tick lateness p50 / p99 (target p99 <= 5 ms), from the sim node's own log;
 - total resident memory (RSS) of the graph's processes (target <= 1.5 GB).
 
@@ -30,6 +31,7 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from hexapod_hormone.core.config import load_config  # noqa: E402
 from hexapod_hormone.experiments.closed_loop import ClosedLoop  # noqa: E402
+from hexapod_hormone.sim.world import World  # noqa: E402
 
 
 def rss_mb(pids):
@@ -154,7 +156,8 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         nine_rtf, nine_rss = nine_nodes(options.seconds, domain)
         graph_rtf, lag, tail, peak, _ = graph_run(Path(tmp) / 'lockstep', options.seconds, 'lockstep')
-        loop = ClosedLoop(load_config())
+        config = load_config()   # the sim node's World: no joint-power readout (no topic carries it)
+        loop = ClosedLoop(config, world=World(config, measure_power=False))
         start = time.perf_counter()
         loop.run(options.seconds)
         in_process = (time.perf_counter() - start) / options.seconds
