@@ -90,6 +90,13 @@ def assert_stopped_cleanly(codes, outputs):
         pytest.fail('\n'.join(f'--- {name} exited {code}:\n{outputs[name]}' for name, code in failed.items()))
 
 
+STARTED = []   # every Graph of this test session (conftest.py kills the ones a test leaves running)
+
+
+def running_graphs():
+    return [g for g in STARTED if g.proc.poll() is None]
+
+
 class Graph:
     """``scripts/launch.sh`` as a subprocess in its own process group."""
 
@@ -102,6 +109,7 @@ class Graph:
         self.proc = subprocess.Popen(cmd, env={**ros_env(self.domain), **(env or {})}, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, text=True, start_new_session=True,
                                      preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        STARTED.append(self)
 
     def log(self, name):
         path = self.out / 'logs' / f'{name}.log'
@@ -137,12 +145,15 @@ class Graph:
         return self.proc.returncode
 
     def kill(self):
-        """Last resort: kill the whole process group."""
+        """Last resort: kill the whole process group (launch.sh is its leader, so its nodes too,
+        even once launch.sh itself has ended)."""
         try:
             os.killpg(self.proc.pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
         self.proc.wait(timeout=5)
+        if self.proc.stdout and not self.proc.stdout.closed:
+            self.proc.stdout.close()
 
 
 FAKE_ROS2 = """#!{python}

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from hexapod_hormone.core.config import load_config
+from hexapod_hormone.core.legs import LEGS
 from hexapod_hormone.experiments import runner
 from hexapod_hormone.experiments.cli import main
 from hexapod_hormone.experiments.closed_loop import COLUMNS
@@ -49,12 +50,17 @@ def test_every_scenario_and_mechanism_writes_csv_and_json(all_short, scenario, m
     assert doc['metrics']['falls'] == 0 and doc['metrics']['com_height_mean'] == pytest.approx(3.8, abs=0.4)
     if mechanism == 'tripod':
         assert doc['metrics']['distance_x'] > 0.02   # the fixed tripod walks forward from the first step
+        mi = data[:, [COLUMNS.index(f'MI_{leg}') for leg in LEGS]]
+        assert (mi == doc['config']['tripod.frequency_input']).all()   # constant MI on every leg: no hormone
+        assert (data[:, COLUMNS.index('H_R')] == 0).all()
     damaged = scenario != 'walk'
     assert set(doc['metrics']) == {m.name for m in METRICS if damaged or not m.after_damage}
     enabled = data[:, [COLUMNS.index(f'enabled_{leg}') for leg in ('L3', 'R2', 'R3')]]
     if damaged:
         assert doc['config']['damage.schedule'] == ('1.5:L3,R2' if scenario == 'damage_r2l3' else '1.5:L3,R2,R3')
-        assert enabled[data[:, 0] >= 1.5, :2].max() == 0 and enabled[data[:, 0] < 1.5].min() == 1
+        hit = 2 if scenario == 'damage_r2l3' else 3               # L3, R2 (and R3) from 1.5 s on
+        assert enabled[data[:, 0] >= 1.5, :hit].max() == 0 and enabled[data[:, 0] < 1.5].min() == 1
+        assert hit == 3 or enabled[:, 2].min() == 1               # R3 stays enabled under R2+L3
     else:
         assert doc['config']['damage.schedule'] == '' and enabled.min() == 1
 

@@ -58,16 +58,23 @@ def graph(tmp_path_factory):
     g = Graph(tmp_path_factory.mktemp('graph'), '--duration', '0', '--damage', 'none')
     probe = Probe(g.domain)
     clock = probe.collect(Clock, '/clock', VOLATILE)
-    assert probe.spin_until(lambda: len(clock) > 20, timeout=60), g.log('hexapod_sim')
+    if not probe.spin_until(lambda: len(clock) > 20, timeout=60):
+        probe.close()
+        g.kill()
+        pytest.fail(f'the graph did not start:\n{g.log("hexapod_sim")}')
     yield g, probe
     probe.close()
     assert g.interrupt() == 0
 
 
 def sim_time(probe, timeout=10.0):
-    clock = probe.collect(Clock, '/clock', VOLATILE)
-    assert probe.spin_until(lambda: clock, timeout)
-    return clock[-1].clock.sec + clock[-1].clock.nanosec * 1e-9
+    """The sim time of the first /clock sample after this call, from one subscription per probe
+    (one per call piled up readers on the module's probe)."""
+    if not hasattr(probe, 'clock'):
+        probe.clock = probe.collect(Clock, '/clock', VOLATILE)
+    seen = len(probe.clock)
+    assert probe.spin_until(lambda: len(probe.clock) > seen, timeout)
+    return probe.clock[-1].clock.sec + probe.clock[-1].clock.nanosec * 1e-9
 
 
 def latest(probe, msg_type, topic, predicate, timeout):
@@ -113,17 +120,29 @@ def test_joint_states_name_all_19_joints_and_odom_frames(graph):
 
 
 def test_disable_r2_lifts_its_foot_within_one_second_and_false_restores_it(graph):
+    """Within 1 s of the call R2's ``enabled`` is false and its contact 0, and it stays 0 for 3 s of
+    sim time (a walking R2 is in swing, at 0, for up to 1.6 s at a time, so one 0 sample proves
+    nothing); ``false`` brings its stance back."""
     _, probe = graph
+    enabled = probe.collect(Bool, '/hexapod/R2/enabled', LATCHED)
+    contact = probe.collect(Float64, '/hexapod/R2/foot_contact', DEEP)     # every new sample
+    assert probe.spin_until(lambda: enabled and enabled[-1].data and len(contact) > 40, timeout=20)
+    assert max(c.data for c in contact[-40:]) > 0.0                         # it walks: stance in 4 s
+    start = time.monotonic()
     response = probe.call(SetBool, '/hexapod/R2/disable', SetBool.Request(data=True))
     assert response.success and response.message == 'R2 disabled (lifted)'
-    start = time.monotonic()
-    latest(probe, Bool, '/hexapod/R2/enabled', lambda m: m.data is False, timeout=1.0)
-    latest(probe, Float64, '/hexapod/R2/foot_contact', lambda m: m.data == 0.0, timeout=2.0)
-    assert time.monotonic() - start <= 1.0 + 0.5  # wall time; in sim time it is a few steps
+    assert probe.spin_until(lambda: not enabled[-1].data, timeout=max(0.0, 1.0 - (time.monotonic() - start)))
+    mark = len(contact)
+    assert probe.spin_until(lambda: len(contact) > mark and contact[-1].data == 0.0,
+                            timeout=max(0.0, 1.0 - (time.monotonic() - start))), contact[mark:]
+    zero_from = len(contact) - 1
+    assert probe.spin_until(lambda: len(contact) >= zero_from + 30, timeout=20)
+    assert [c.data for c in contact[zero_from:]] == [0.0] * (len(contact) - zero_from)
     response = probe.call(SetBool, '/hexapod/R2/disable', SetBool.Request(data=False))
     assert response.success and response.message == 'R2 restored'
-    latest(probe, Bool, '/hexapod/R2/enabled', lambda m: m.data is True, timeout=1.0)
-    latest(probe, Float64, '/hexapod/R2/foot_contact', lambda m: m.data > 0.0, timeout=20.0)
+    assert probe.spin_until(lambda: enabled[-1].data, timeout=1.0)
+    mark = len(contact)
+    assert probe.spin_until(lambda: any(c.data > 0.0 for c in contact[mark:]), timeout=20)
 
 
 def test_disabling_a_disabled_leg_succeeds_and_says_so(graph):
@@ -190,9 +209,10 @@ def test_malformed_joint_command_is_dropped_with_a_warning(graph, names, positio
     pub = probe.node.create_publisher(JointState, '/hexapod/L1/joint_command', LATCHED)  # as the graph's
     t0 = sim_time(probe)
     assert probe.spin_until(lambda: pub.get_subscription_count() >= 2, timeout=5)
+    seen = len(g.log('hexapod_sim'))       # only what the sim says from now on counts
     pub.publish(JointState(name=names, position=positions))
     warning = re.compile(f'dropped malformed joint_command of L1: .*{problem}')
-    assert probe.spin_until(lambda: warning.search(g.log('hexapod_sim')), timeout=15)
+    assert probe.spin_until(lambda: warning.search(g.log('hexapod_sim')[seen:]), timeout=15)
     assert sim_time(probe) > t0  # still stepping
     probe.node.destroy_publisher(pub)
 
@@ -322,10 +342,13 @@ def test_killed_cpg_node_is_named_within_two_seconds_and_a_restarted_one_resumes
     subprocess.run(['kill', '-KILL', str(g.pid_of('leg:=R3'))], check=True)
     killed_at = time.monotonic()
     named = re.compile(r'holding at t = [\d.]+ s: waiting [\d.]+ s for joint_command of R3')
-    assert probe.spin_until(lambda: named.search(g.log('hexapod_sim')[seen:]), timeout=2.5), \
+    assert probe.spin_until(lambda: named.search(g.log('hexapod_sim')[seen:]), timeout=2.0), \
         g.log('hexapod_sim')[-3000:]
-    assert time.monotonic() - killed_at <= 2.5
+    assert time.monotonic() - killed_at <= 2.0
     held = sim_time(probe, timeout=5)
+    probe.spin_until(lambda: False, timeout=1.0)
+    assert sim_time(probe, timeout=5) == held                    # it holds: sim time stands still
+    assert g.pid_of('sim_node') and g.pid_of('hormone_node')    # and keeps running as a process
     commands = probe.collect(JointState, '/hexapod/R3/joint_command', HISTORY)  # all, even before matching
     log = g.out / 'logs' / 'replacement_cpg_R3.log'
     replacement = subprocess.Popen([str(EXECUTABLES / 'cpg_node'), '--ros-args', '--params-file',

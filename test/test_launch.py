@@ -57,11 +57,14 @@ def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tm
     try:
         assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 3 and r2 and not r2[-1].data,
                                 timeout=60), graph.log('hexapod_sim')
+        # let a few steps with R2 disabled be recorded: the recorder may match the injector a second
+        # or more after the simulator did (seen in the ros2 run cases), and its lock-step rows wait for it
+        assert wait_until(lambda: rows_with_r2_disabled(tmp_path / 'run' / 'record.csv') >= 5, timeout=30), \
+            graph.log('recorder')
+        probe.spin_until(lambda: False, timeout=0.3)          # past the queued samples: the sim's step now
+        reached = clock[-1].clock.sec + clock[-1].clock.nanosec * 1e-9
     finally:
         probe.close()
-    # let a few steps with R2 disabled be recorded: the recorder may match the injector a second or
-    # more after the simulator did (seen in the ros2 run cases), and its lock-step rows wait for it
-    wait_until(lambda: rows_with_r2_disabled(tmp_path / 'run' / 'record.csv') >= 5, timeout=30)
     children = graph.children()
     assert len(children) >= (20 if env else 10)  # sim, six CPGs, gland, injector, recorder (+ ros2 run each)
     start = time.monotonic()
@@ -78,6 +81,9 @@ def test_stop_ends_every_process_within_5_s_with_exit_0_and_a_complete_record(tm
     t = record['t']
     assert t.size and t[0] == 0.0 and t[-1] >= 3.0, graph.output + graph.log('recorder')   # seen once in ~200: no row
     assert np.allclose(np.diff(t), 0.1)  # every step up to the last one, none missing
+    # up to the step the run had reached when it was stopped (the recorder trails /clock by a few
+    # steps; a record that stopped growing early would end seconds before it)
+    assert t[-1] >= reached - 1.0, (reached, t[-1])
     disabled = t[record['enabled_R2'] == 0.0]  # the injector acts on /clock, a few steps after 2 s;
     # the recorder places the change by the odometry it has received (at most a step early)
     assert record['enabled_R2'][0] == 1.0 and disabled.size and disabled[0] >= 1.9 and disabled[-1] == t[-1], \
@@ -287,7 +293,7 @@ def test_a_stop_while_the_processes_start_still_stops_every_one(tmp_path, sig, s
     went on starting the rest, which ran on as orphans (or, between a fork and the line recording
     its PID, launch.sh waited for good)."""
     graph = Graph(tmp_path / 'run', '--duration', '0', '--damage', 'none')
-    wait_until(lambda: len(started_nodes(graph.proc.pid)) >= started, timeout=30)
+    assert wait_until(lambda: len(started_nodes(graph.proc.pid)) >= started, timeout=30)   # the stop it is named for
     start = time.monotonic()
     if sig == 'ctrl-c':
         os.killpg(graph.proc.pid, signal.SIGINT)
@@ -319,15 +325,22 @@ def test_lockstep_graph_run_equals_the_in_process_run(tmp_path):
     assert graph.wait(timeout=240) == 0, graph.output
     record = load_record(tmp_path / 'run' / 'record.csv')
     config = load_config(tmp_path / 'run' / 'params.yaml')
+    flat = config.to_flat()          # the options reached the graph's parameters (else both sides ran defaults)
+    assert config.seed == 3 and config.damage.schedule == '8:R2,L3;14:'
+    for item in overrides:
+        key, value = item.split('=')
+        assert str(flat[key]) == value, key
     loop = ClosedLoop(config)
     expected = loop.run(duration).array()
     loop.close()
     steps = int(round(duration / config.control_period))
     assert len(record['t']) >= steps
+    # every column bit for bit but t: the record's comes from the odometry stamp's integer
+    # nanoseconds, the runner's from step x control period
     column = {name: expected[:, COLUMNS.index(name)] for name in COLUMNS}
-    for name in ('x', 'y', 'z', 'roll', 'pitch', 'yaw', 'H_C', 'H_G', 'H_R', 'MI_L1', 'MI_R3', 'contact_L2',
-                 'receptor_R1', 'contact_R2', 'enabled_R2', 'enabled_L3'):
-        assert np.array_equal(record[name][:steps], column[name]), name
+    assert np.allclose(record['t'][:steps], column['t'], rtol=0, atol=1e-9)
+    differ = [name for name in COLUMNS[1:] if not np.array_equal(record[name][:steps], column[name])]
+    assert not differ, differ
     assert list(np.nonzero(np.diff(column['enabled_R2']))[0] + 1) == [80, 140]
     assert np.ptp(column['x']) > 0.1 and len(set(column['MI_L1'])) > 5  # it walked and adapted
 

@@ -51,6 +51,7 @@ def test_circle_gives_unwrapped_heading_and_arc_length():
     assert values['heading_drift'] == pytest.approx(math.degrees(yaw[-1]), rel=1e-6)
     assert values['path_length'] == pytest.approx(radius * yaw[-1], rel=1e-4)
     assert values['distance_x'] == pytest.approx(radius * math.sin(yaw[-1]), abs=1e-9)
+    assert values['lateral_drift'] == pytest.approx(radius * (1 - math.cos(yaw[-1])), abs=1e-9)
     assert values['cost_of_transport'] is None           # no power recorded
 
 
@@ -63,6 +64,8 @@ def test_heave_and_roll_sd_of_a_sinusoid():
     assert m.com_height_sd(traj) == pytest.approx(0.2 / math.sqrt(2), rel=1e-3)
     assert m.roll_sd(traj) == pytest.approx(3.0 / math.sqrt(2), rel=1e-3)
     assert m.pitch_sd(traj) == pytest.approx(0.0)
+    pitched = trajectory(n, pitch=np.radians(2.0) * np.cos(2 * math.pi * t / 4.0))
+    assert m.pitch_sd(pitched) == pytest.approx(2.0 / math.sqrt(2), rel=1e-3) and m.roll_sd(pitched) == 0.0
 
 
 def test_fall_is_counted_once_when_the_trunk_tips_over():
