@@ -98,16 +98,32 @@ def test_the_events_executor_or_the_classic_one(hide, env, expected, warned):
 @pytest.mark.parametrize('exe', ['sim_node', 'cpg_node', 'hormone_node', 'damage_injector', 'recorder'])
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_while_the_executable_still_imports_ends_it_quietly(exe, sig, tmp_path):
-    """At 0.1 s the node's module (numpy, rclpy, PyBullet: about 0.5 s) is still being imported; a
-    Ctrl-C there used to end it with a KeyboardInterrupt traceback and exit code -2."""
+    """Right after the entry point installs its handlers the node's module (numpy, rclpy, PyBullet:
+    about 0.5 s) is still being imported; a Ctrl-C there used to end it with a KeyboardInterrupt
+    traceback and exit code -2."""
     args = ['--out', str(tmp_path / 'r.csv')] if exe == 'recorder' else []
     proc = subprocess.Popen([str(EXECUTABLES / exe), *args, '--ros-args', '-p', 'leg:=L1'], env=ros_env(new_domain()),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    time.sleep(0.1)
+    # nodes/console.py's handlers first (SIGHUP's, which Python itself does not install, is the last of
+    # them): on a loaded machine that can take longer than the fixed 0.1 s this test used to wait
+    deadline = time.monotonic() + 10
+    while not catches(proc.pid, signal.SIGHUP) and time.monotonic() < deadline:
+        time.sleep(0.002)
     proc.send_signal(sig)
     out, _ = proc.communicate(timeout=20)
     assert proc.returncode == 0 and 'Traceback' not in out, out
+    assert 'hexapod_' not in out and 'cpg_L1' not in out, out          # it was still importing: no node yet
+
+
+def catches(pid, sig):
+    """Whether process ``pid`` has a handler installed for ``sig`` (its /proc status SigCgt mask)."""
+    try:
+        with open(f'/proc/{pid}/status') as f:
+            mask = next(int(line.split()[1], 16) for line in f if line.startswith('SigCgt:'))
+    except (OSError, StopIteration):
+        return False
+    return bool(mask >> (sig - 1) & 1)
 
 
 @pytest.mark.parametrize('exe,args,message', [

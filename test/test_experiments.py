@@ -2,6 +2,7 @@
 import json
 import multiprocessing
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -180,6 +181,38 @@ def test_interrupt_keeps_finished_runs_and_no_partial_files(tmp_path, monkeypatc
     assert 'interrupted' in capsys.readouterr().err
     assert sorted(p.name for p in (tmp_path / 'walk' / 'tripod').iterdir()) == ['seed_0.csv', 'seed_0.json']
     assert not list(tmp_path.rglob('.*tmp*'))
+
+
+def test_ctrl_c_with_workers_keeps_every_finished_run_and_leaves_no_worker_or_partial_file(tmp_path):
+    """A real SIGINT to the command (a terminal's Ctrl-C reaches its whole process group) while two
+    worker processes run: exit 130, no worker left, no temporary file, every run on disk intact, and
+    the re-run does the rest."""
+    out = tmp_path / 'out'
+    args = [sys.executable, '-m', 'hexapod_hormone.experiments', 'walk', '--mechanism', 'ahm', '--repeats', '3',
+            '--duration', '40', '--jobs', '2', '--no-figures', '--out', str(out)]   # about 3 s per run
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not list(out.rglob('seed_*.json')) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert proc.poll() is None, proc.communicate()[0]                    # interrupted mid-way, not at the end
+    os.killpg(proc.pid, signal.SIGINT)
+    stopped = time.monotonic()
+    output, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and 'interrupted' in output, output
+    assert time.monotonic() - stopped < 2.0        # the running runs are ended, not waited for
+    def group():
+        return subprocess.run(['pgrep', '-g', str(proc.pid)], capture_output=True, text=True).stdout.split()
+    deadline = time.monotonic() + 5          # multiprocessing's resource tracker ends once its pipe closes
+    while group() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not group(), group()                                          # no worker runs on
+    assert not list(out.rglob('.*tmp*'))
+    finished = sorted(p.stem for p in out.rglob('seed_*.json'))
+    assert 1 <= len(finished) < 3
+    specs = build_runs('walk', ['ahm'], 3, 40.0)
+    assert [runner.is_complete(out, s) for s in specs].count(True) == len(finished)   # each one intact
+    assert main(args[3:]) == 0
+    assert sorted(p.stem for p in out.rglob('seed_*.json')) == [f'seed_{k}' for k in range(3)]
 
 
 def test_gif_of_one_run_is_written_and_small(tmp_path):

@@ -103,10 +103,12 @@ def test_graph_exposes_every_topic_and_service_with_its_type(graph):
 
 @pytest.mark.parametrize('topic', sorted(TOPICS))
 def test_every_topic_carries_data(graph, topic):
+    """A live sample: a volatile reader gets none of the writers' history, so a topic that stopped
+    after its first samples fails. ``enabled`` changes only on damage: its latched sample counts."""
     _, probe = graph
-    qos = VOLATILE if topic in ('/clock', '/hexapod/joint_states', '/hexapod/odom') else LATCHED
-    received = probe.collect(TYPES[TOPICS[topic]], topic, qos)
-    assert probe.spin_until(lambda: received, timeout=10), topic
+    latched = topic.endswith('/enabled')
+    received = probe.collect(TYPES[TOPICS[topic]], topic, LATCHED if latched else VOLATILE)
+    assert probe.spin_until(lambda: len(received) >= (1 if latched else 3), timeout=10), topic
 
 
 def test_joint_states_name_all_19_joints_and_odom_frames(graph):
