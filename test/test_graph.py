@@ -9,6 +9,7 @@ import signal
 import subprocess
 import time
 
+import numpy as np
 import pytest
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -195,10 +196,25 @@ def test_invalid_parameter_set_is_refused_and_not_applied(graph, node, name, val
 
 
 def test_valid_parameter_set_is_applied(graph):
+    """The gland uses the new gamma at once: H_R = gamma x H_C(t-1) with one receptor bound, so the
+    binding per unit of concentration doubles with gamma (not only the parameter store changes)."""
     _, probe = graph
+    concentration = probe.collect(Float64, '/hormone/concentration', DEEP)
+    binding = probe.collect(Float64, '/hormone/binding', DEEP)
+
+    def gamma_seen():
+        """Mean H_R over mean H_C of the next 30 updates."""
+        c0, b0 = len(concentration), len(binding)
+        assert probe.spin_until(lambda: len(concentration) >= c0 + 30 and len(binding) >= b0 + 30, timeout=20)
+        return np.mean([m.data for m in binding[b0:b0 + 30]]) / np.mean([m.data for m in concentration[c0:c0 + 30]])
+    before = gamma_seen()
     assert set_parameter(probe, 'hormone_gland', 'hormone.gamma', 0.001).successful
-    assert get_parameter(probe, 'hormone_gland', 'hormone.gamma').double_value == 0.001
-    assert set_parameter(probe, 'hormone_gland', 'hormone.gamma', 0.0005).successful
+    try:
+        assert get_parameter(probe, 'hormone_gland', 'hormone.gamma').double_value == 0.001
+        after = gamma_seen()
+    finally:
+        assert set_parameter(probe, 'hormone_gland', 'hormone.gamma', 0.0005).successful
+    assert before == pytest.approx(0.0005, rel=0.15) and after == pytest.approx(0.001, rel=0.15), (before, after)
 
 
 @pytest.mark.parametrize('names,positions,problem', [
