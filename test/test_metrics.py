@@ -133,6 +133,16 @@ def test_adaptation_time_is_null_when_the_robot_keeps_circling():
     assert values['heading_drift_after_damage'] == pytest.approx(2.0 * (t[-1] - td), rel=1e-6)
 
 
+def test_adaptation_time_uses_no_data_from_before_the_damage():
+    """Turning at 2 deg/s until the damage, straight after it: recovered at the damage instant. A
+    centred window reaching back before it would have read 2.5 s."""
+    n, td = 3000, 90.0
+    t = np.arange(n) * DT
+    yaw = np.radians(2.0) * np.minimum(t, td)
+    values = m.compute_metrics(trajectory(n, damage_at=td, x=0.02 * t, yaw=yaw))
+    assert values['adaptation_time'] == pytest.approx(0.0) and values['recovered'] == 1.0
+
+
 @pytest.mark.parametrize('n,recovered', [(900 + 149, None), (900 + 151, 1.0)])
 def test_recovery_is_undetermined_when_the_run_ends_too_soon_after_the_damage(n, recovered):
     """The test needs RATE_WINDOW_S / 2 + RECOVERY_HOLD_S = 15 s after the damage at 90 s."""

@@ -16,7 +16,7 @@ GRAVITY = 9.81                 # m/s^2
 STANCE_THRESHOLD_N = 2.0       # a foot is in stance when its contact force is above this (N)
 FALL_TILT_DEG = 60.0           # trunk tilted past this from upright counts as a fall
 FALL_RECOVER_TILT_DEG = 30.0   # ... and a next fall counts only once the trunk was back within this
-RATE_WINDOW_S = 10.0           # heading rate and speed after damage are averaged over this window
+RATE_WINDOW_S = 10.0           # the recovery test averages heading rate and speed over this window
 RECOVERY_HOLD_S = 10.0         # ... and must stay within the thresholds for this long
 RECOVERY_HEADING_RATE_DEG_S = 0.5   # recovered: |heading rate| at most this (deg/s)
 RECOVERY_SPEED_FRACTION = 0.5       # recovered: forward speed at least this fraction of the speed before
@@ -209,37 +209,42 @@ def speed_after_damage(traj):
 
 def _recovery(traj):
     """(time from the damage instant to recovery in s, or None; whether the run tells: False if it
-    ends before one full test of RATE_WINDOW_S + RECOVERY_HOLD_S after the damage instant)."""
+    ends within RATE_WINDOW_S/2 + RECOVERY_HOLD_S of the damage instant)."""
     dt = traj.control_period
     w = max(2, 2 * int(round(RATE_WINDOW_S / dt / 2)))       # even: a window centred on a row
     hold = max(1, int(round(RECOVERY_HOLD_S / dt)))
     yaw, x = _yaw_deg(traj), traj.col('x')
-    k0 = traj.damage_index()
-    if len(x) - k0 <= w // 2 + hold:
+    n, k0 = len(x), traj.damage_index()
+    if n - 1 - k0 < max(w // 2 + hold, w):
         return None, False
-    rate = (yaw[w:] - yaw[:-w]) / (w * dt)          # row k + w/2: centred on it
-    speed = (x[w:] - x[:-w]) / (w * dt)
+    centres = np.arange(k0, n - w // 2)
+    starts = np.maximum(centres - w // 2, k0)       # no window reaches back before the damage
+    rate = (yaw[starts + w] - yaw[starts]) / (w * dt)
+    speed = (x[starts + w] - x[starts]) / (w * dt)
     before = speed_before_damage(traj)
     floor = RECOVERY_SPEED_FRACTION * max(before or 0.0, 0.0)
-    ok = (np.abs(rate) <= RECOVERY_HEADING_RATE_DEG_S) & (speed >= floor)
+    ok = ((np.abs(rate) <= RECOVERY_HEADING_RATE_DEG_S) & (speed >= floor)).tolist()
     run = 0
-    for j in range(max(k0 - w // 2, 0), len(ok)):   # row j + w/2 >= the damage row
-        run = run + 1 if ok[j] else 0
-        if run > hold:                               # ok on rows [s, s + hold], s = j - hold + w/2
-            return float(traj.t[j - hold + w // 2] - traj.damage_at), True
+    for i, good in enumerate(ok):                    # row k0 + i
+        run = run + 1 if good else 0
+        if run > hold:                               # ok on rows [s, s + hold], s = k0 + i - hold
+            return float(traj.t[k0 + i - hold] - traj.damage_at), True
     return None, True
 
 
 def adaptation_time(traj):
     """Adaptation time: from damage until |heading rate| <= RECOVERY_HEADING_RATE_DEG_S and forward
     speed >= RECOVERY_SPEED_FRACTION x the speed before damage hold for RECOVERY_HOLD_S, both averaged
-    over the RATE_WINDOW_S centred on each instant (s); null if not recovered or too soon to tell (see recovered).
+    over the RATE_WINDOW_S centred on each instant but never reaching back before the damage (s); null if not
+    recovered or too soon to tell (see recovered).
 
     The robot has recovered at the first s >= damage instant such that for every t in
     [s, s + RECOVERY_HOLD_S] |heading rate(t)| <= RECOVERY_HEADING_RATE_DEG_S and speed(t) >=
     RECOVERY_SPEED_FRACTION x speed before damage (>= 0 if that speed is not positive), where
-    heading rate and speed at t are averaged over [t - RATE_WINDOW_S/2, t + RATE_WINDOW_S/2]. A
-    centred window dates a step change of heading or speed at the step itself.
+    heading rate and speed at t are averaged over [t - RATE_WINDOW_S/2, t + RATE_WINDOW_S/2], or,
+    for t within RATE_WINDOW_S/2 of the damage instant, over the RATE_WINDOW_S from it (no average
+    reaches back before the damage). A centred window dates a step change of heading or speed at
+    the step itself; one that looks ahead dates it up to a window early.
     """
     return _recovery(traj)[0]
 
