@@ -13,8 +13,9 @@ usage() {
 usage: scripts/launch.sh [options]
   --mechanism M     ahm | iahm | tripod                  (default iahm)
   --duration S      sim seconds to run, 0 = until Ctrl-C  (default 60)
-  --damage SCHED    timed damage "T:LEGS;..." or none    (default "30:R2,L3", or R2,L3 at half
-                                                          the duration if that is shorter)
+  --damage SCHED    timed damage "T:LEGS;..." or none    (without --config "30:R2,L3", or R2,L3 at
+                                                          half a run shorter than 60 s; with
+                                                          --config the file's damage.schedule)
   --seed N          run seed                             (default from the config)
   --timing T        lockstep | realtime                  (default lockstep)
   --gui             open the PyBullet window

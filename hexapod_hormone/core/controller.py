@@ -1,8 +1,8 @@
 """The controller of one leg and of the whole robot, shared by the ROS nodes and the runner.
 
 Order of one control step t (MODEL.md §8, "pair each command with the contact it produced"):
-1. the gland takes the contacts measured while commands t-1 were applied, the CTr targets t-1 and
-   the receptors bound at t-1, and gives H_C(t);
+1. the gland takes the contacts measured while commands t-1 were applied, the CTr pre-motor
+   commands of targets t-1 and the receptors bound at t-1, and gives H_C(t);
 2. each leg's receptor binds (or holds) and gives MI_i(t); its CPG steps and gives targets t.
 The ROS graph splits exactly this between ``hormone_node`` (1) and six ``cpg_node`` (2).
 """

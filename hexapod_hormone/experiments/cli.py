@@ -33,7 +33,8 @@ def parser():
     common.add_argument('--duration', type=float, default=DEFAULT_DURATION, help='s per run (default 300)')
     common.add_argument('--damage-at', type=float, default=None,
                         help=f's, when the damage scenarios disable legs (default {DEFAULT_DAMAGE_AT:g}; '
-                             'refused for walk, which has none)')
+                             'refused for walk and sweep --scenario walk, which have none; after 0 and at most '
+                             'the last recorded step)')
     common.add_argument('--seed', type=int, default=0, help='first seed; repeat k uses seed+k (default 0)')
     common.add_argument('--jobs', type=int, default=os.cpu_count() or 1, help='worker processes (default: all cores)')
     common.add_argument('--out', type=_directory, default=Path('results'), help='output directory (default results)')
