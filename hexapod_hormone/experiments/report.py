@@ -67,11 +67,11 @@ def write_summary(out, runs, left_out=()):
 MAX_DECIMALS = 6
 
 
-def _decimals(value):
-    """Decimals that give ``value`` three significant digits (0 for |value| >= 100)."""
+def _decimals(value, digits=3):
+    """Decimals that give ``value`` ``digits`` significant digits (0 for |value| >= 10**digits / 10)."""
     if value == 0 or not math.isfinite(value):
         return 2
-    return max(0, 2 - math.floor(math.log10(abs(value))))
+    return max(0, digits - 1 - math.floor(math.log10(abs(value))))
 
 
 def fmt(value, decimals=None):
@@ -79,11 +79,6 @@ def fmt(value, decimals=None):
     if value is None:
         return '-'
     return f'{value:.{_decimals(value) if decimals is None else decimals}f}'
-
-
-def _sd_decimals(sd):
-    """Decimals that give a (positive, finite) SD at least one significant digit, at most MAX_DECIMALS."""
-    return min(max(0, -math.floor(math.log10(sd))), MAX_DECIMALS)
 
 
 def cell(stat):
@@ -97,7 +92,7 @@ def cell(stat):
         return text + (f' ({stat["null"]} null)' if stat['null'] else '')
     d = _decimals(stat['mean'])
     if stat['sd'] > 0 and math.isfinite(stat['sd']):
-        d = max(d, _sd_decimals(stat['sd']))
+        d = max(d, min(_decimals(stat['sd'], digits=1), MAX_DECIMALS))   # the SD's own first digit
     text = f'{fmt(stat["mean"], d)} ± {fmt(stat["sd"], d)}'
     return text + (f' (n={stat["n"]}, {stat["null"]} null)' if stat['null'] else '')
 

@@ -8,7 +8,7 @@ import itertools
 import math
 from dataclasses import dataclass
 
-from ..core.config import load_config, parse_value
+from ..core.config import last_step_time, load_config, parse_value
 from ..core.legs import parse_legs
 from ..sim.display import display_problem
 
@@ -93,7 +93,7 @@ def check_timing(duration, damage_at, control_period, damaged):
     if steps < 2:
         raise ValueError(f'--duration {duration:g} s is shorter than two control steps ({2 * control_period:g} s): '
                          'a run needs two rows for its metrics')
-    last = (steps - 1) * control_period          # time of the last recorded step
+    last = last_step_time(duration, control_period)
     if damaged and not 0 < damage_at <= last + 1e-9:
         raise ValueError(f'--damage-at {damage_at:g} s must be inside the run: after 0 and at most '
                          f'{last:g} s, the last recorded step of {duration:g} s at {control_period:g} s per step')
