@@ -162,6 +162,35 @@ def test_after_damage_metrics_cover_the_paper_3_5_min():
     values = m.compute_metrics(trajectory(n, damage_at=td, x=x, yaw=yaw))
     assert values['heading_drift_after_damage'] == pytest.approx(2.0 * m.AFTER_DAMAGE_S, rel=1e-6)
     assert values['speed_after_damage'] == pytest.approx(0.02)
+    power = np.where(t < td + m.AFTER_DAMAGE_S, 5.0, 50.0)          # standing still, but busy
+    after = m.cost_of_transport_after_damage(trajectory(n, damage_at=td, power=power, x=x, yaw=yaw))
+    assert after == pytest.approx(5.0 / (8.0 * m.GRAVITY * 0.02))
+
+
+def test_cost_of_transport_after_damage_is_that_of_the_damaged_gait():
+    """5 W at 0.02 m/s until the damage at 90 s, then 10 W at 0.01 m/s: four times the cost."""
+    n, td = 3000, 90.0
+    t = np.arange(n) * DT
+    x = np.where(t < td, 0.02 * t, 0.02 * td + 0.01 * (t - td))
+    traj = trajectory(n, damage_at=td, power=np.where(t < td, 5.0, 10.0), x=x)
+    values = m.compute_metrics(traj)
+    before = 5.0 / (8.0 * m.GRAVITY * 0.02)                  # W / (m g v)
+    assert values['cost_of_transport_after_damage'] == pytest.approx(4 * before)
+    assert before < values['cost_of_transport'] < 4 * before
+    assert m.cost_of_transport_after_damage(trajectory(n, damage_at=td, power=5.0, x=np.minimum(x, 0.02 * td))) is None
+
+
+@pytest.mark.parametrize('tips,after', [((50.0,), 0), ((50.0, 120.0), 1), ((95.0, 200.0, 299.0), 3), ((320.0,), 0)])
+def test_falls_after_damage_count_the_falls_that_begin_in_the_3_5_min_after_it(tips, after):
+    """The trunk rolls to 90 deg for 5 s at each instant of ``tips``; damage at 90 s, run of 400 s."""
+    n, td = 4000, 90.0
+    t = np.arange(n) * DT
+    roll = np.zeros(n)
+    for tip in tips:
+        roll[(t >= tip) & (t < tip + 5.0)] = np.radians(90.0)
+    values = m.compute_metrics(trajectory(n, damage_at=td, roll=roll))
+    assert values['falls'] == len(tips)
+    assert values['falls_after_damage'] == after
 
 
 def test_hormone_drop_at_damage():

@@ -124,6 +124,16 @@ def lateral_drift(traj):
     return float(y[-1] - y[0])
 
 
+def _cost_of_transport(traj, start, stop):
+    """Energy of the steps from row ``start`` to row ``stop`` over m * g * the X distance between
+    those rows; None without power or if that distance is not positive."""
+    x = traj.col('x')
+    if traj.power is None or stop > len(traj.power) or stop <= start or x[stop] - x[start] <= 0:
+        return None
+    energy = float(np.sum(traj.power[start:stop]) * traj.control_period)
+    return energy / (traj.mass * GRAVITY * float(x[stop] - x[start]))
+
+
 def cost_of_transport(traj):
     """Cost of transport: sum_k |tau*omega|_k * dt / (m * g * distance along X); null if distance <= 0.
 
@@ -131,24 +141,26 @@ def cost_of_transport(traj):
     robot's total mass. The energy is that of the n-1 steps between the first and the last recorded
     row, over which the distance is measured.
     """
-    d = distance_x(traj)
-    if traj.power is None or len(traj.power) < 2 or d <= 0:
-        return None
-    energy = float(np.sum(traj.power[:len(traj.data) - 1]) * traj.control_period)
-    return energy / (traj.mass * GRAVITY * d)
+    return _cost_of_transport(traj, 0, len(traj.data) - 1)
+
+
+def _fall_onsets(traj):
+    """Row indices where a fall (see falls) begins."""
+    tilt = np.degrees(np.arccos(np.clip(np.cos(traj.col('roll')) * np.cos(traj.col('pitch')), -1, 1)))
+    onsets, down = [], False
+    for k, angle in enumerate(tilt.tolist()):
+        if not down and angle > FALL_TILT_DEG:
+            onsets.append(k)
+            down = True
+        elif down and angle <= FALL_RECOVER_TILT_DEG:
+            down = False
+    return onsets
 
 
 def falls(traj):
     """Falls: times the trunk tilt (angle of its up axis from vertical) goes past FALL_TILT_DEG, each
     counted once until the tilt is back within FALL_RECOVER_TILT_DEG (count)."""
-    tilt = np.degrees(np.arccos(np.clip(np.cos(traj.col('roll')) * np.cos(traj.col('pitch')), -1, 1)))
-    count, down = 0, False
-    for angle in tilt.tolist():
-        if not down and angle > FALL_TILT_DEG:
-            count, down = count + 1, True
-        elif down and angle <= FALL_RECOVER_TILT_DEG:
-            down = False
-    return count
+    return len(_fall_onsets(traj))
 
 
 def frequency_input_mean(traj):
@@ -205,6 +217,20 @@ def speed_after_damage(traj):
     """Speed after damage: X distance over the AFTER_DAMAGE_S after the damage instant (or to the end
     if sooner) over that time (m/s)."""
     return _interval_speed(traj, traj.damage_index(), _after_damage_end(traj) + 1)
+
+
+def cost_of_transport_after_damage(traj):
+    """Cost of transport after damage: as cost of transport, over the steps and the X distance from
+    the damage instant to the end of the AFTER_DAMAGE_S after it (or of the run); null if that
+    distance is <= 0 (-)."""
+    return _cost_of_transport(traj, traj.damage_index(), _after_damage_end(traj))
+
+
+def falls_after_damage(traj):
+    """Falls after damage: falls (as counted for falls) that begin at or after the damage instant and
+    no later than AFTER_DAMAGE_S after it (count)."""
+    first, last = traj.damage_index(), _after_damage_end(traj)
+    return sum(first <= k <= last for k in _fall_onsets(traj))
 
 
 def _recovery(traj):
@@ -303,6 +329,9 @@ METRICS = (
     Metric('heading_drift_after_damage', heading_drift_after_damage, 'deg', 'heading drift after damage', True),
     Metric('speed_before_damage', speed_before_damage, 'm/s', 'speed before damage', True),
     Metric('speed_after_damage', speed_after_damage, 'm/s', 'speed after damage', True),
+    Metric('cost_of_transport_after_damage', cost_of_transport_after_damage, '-',
+           'cost of transport after damage', True),
+    Metric('falls_after_damage', falls_after_damage, 'count', 'falls after damage', True),
     Metric('adaptation_time', adaptation_time, 's', 'adaptation time', True),
     Metric('recovered', recovered, '-', 'recovered', True),
     Metric('concentration_change_after_damage', concentration_change_after_damage, '-',
