@@ -112,8 +112,8 @@ if [ "$damage" = none ]; then args+=(--set "damage.schedule="); elif [ -n "$dama
 for s in "${sets[@]+"${sets[@]}"}"; do args+=(--set "$s"); done
 effective="$("$python" -m hexapod_hormone.core.config "${args[@]}")" || exit 2
 read -r mechanism timing gui schedule <<< "$effective"  # the schedule last: it may hold spaces
-if [ "$gui" = true ] && [ "$(uname -s)" = Linux ] && [ -z "${DISPLAY:-}" ]; then
-  fail "gui: the PyBullet window needs an X display and DISPLAY is not set"
+if [ "$gui" = true ] && ! problem="$("$python" -m hexapod_hormone.sim.display 2>&1)"; then
+  fail "${problem#\[ERROR\] }"   # no X display, or one that refuses a connection
 fi
 out="${out:-$PWD/runs/$(date +%Y%m%d-%H%M%S)-$mechanism}"
 record="${record:-$out/record.csv}"

@@ -316,12 +316,18 @@ def test_an_empty_out_is_refused_rather_than_taken_for_the_current_directory(tmp
     assert not list(tmp_path.iterdir())
 
 
-def test_gui_without_a_display_is_refused_before_anything_is_written(tmp_path, capsys, monkeypatch):
-    """PyBullet would end the worker process ("cannot connect to X server") instead of raising."""
+@pytest.mark.parametrize('display,message', [(None, 'DISPLAY is not set'),
+                                             (':87', 'cannot connect to the X display DISPLAY=:87')])
+def test_gui_without_a_display_is_refused_before_anything_is_written(tmp_path, capsys, monkeypatch, display,
+                                                                     message):
+    """PyBullet would end the worker process ("cannot connect to X server") instead of raising. No X
+    server listens on :87 here."""
     monkeypatch.delenv('DISPLAY', raising=False)
+    if display:
+        monkeypatch.setenv('DISPLAY', display)
     out = tmp_path / 'out'
     assert main(['walk', '--mechanism', 'iahm', '--duration', '1', '--set', 'gui=true', '--out', str(out)]) == 2
-    assert 'DISPLAY is not set' in capsys.readouterr().err
+    assert message in capsys.readouterr().err
     assert not out.exists()
 
 

@@ -186,6 +186,18 @@ def test_bad_launch_arguments_are_refused_with_exit_2_before_anything_starts(tmp
     assert not (tmp_path / 'run').exists() and 'Traceback' not in result.stderr
 
 
+def test_gui_on_a_display_without_an_x_server_is_refused_before_anything_starts(tmp_path):
+    """DISPLAY set, nothing listening there: PyBullet ended the sim node, leaving a run folder with a
+    header-only record."""
+    env = ros_env(new_domain())
+    env['DISPLAY'] = ':87'
+    result = subprocess.run([str(ROOT / 'scripts' / 'launch.sh'), '--out', str(tmp_path / 'run'), '--gui'],
+                            env=env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert 'launch.sh: gui: cannot connect to the X display DISPLAY=:87' in result.stderr
+    assert not (tmp_path / 'run').exists()
+
+
 @pytest.mark.parametrize('out,record,message', [
     ('afile', 'new/deep/x.csv', 'cannot create the run folder afile'),          # --out is a file
     ('run', 'afile/x.csv', 'cannot create afile for --record'),

@@ -10,6 +10,7 @@ from hexapod_hormone.core.cpg import LegCpg
 from hexapod_hormone.core.legs import ALL_JOINTS, LEGS
 from hexapod_hormone.core.cpg import stance_posture
 from hexapod_hormone.sim.world import Observation, World
+from hexapod_hormone.sim import display
 
 STANCE = np.array([stance_posture(leg) for leg in LEGS])
 STANCE_HEIGHT = 0.0383      # measured trunk-centre height in stance (m), MODEL.md §5: 3.7-4.6 cm
@@ -273,7 +274,17 @@ def test_closed_world_refuses_use():
         w.observe()
 
 
-def test_a_gui_world_without_a_display_raises_instead_of_ending_the_process(monkeypatch):
+@pytest.mark.parametrize('display,message', [(None, 'DISPLAY is not set'),
+                                             (':87', 'cannot connect to the X display DISPLAY=:87')])
+def test_a_gui_world_without_a_display_raises_instead_of_ending_the_process(monkeypatch, display, message):
     monkeypatch.delenv('DISPLAY', raising=False)
-    with pytest.raises(RuntimeError, match='DISPLAY is not set'):
+    if display:
+        monkeypatch.setenv('DISPLAY', display)       # no X server listens there
+    with pytest.raises(RuntimeError, match=message):
         World(Config().replace({'gui': True}))
+
+
+def test_without_libx11_to_ask_the_display_is_left_to_pybullet(monkeypatch):
+    monkeypatch.setenv('DISPLAY', ':87')
+    monkeypatch.setattr(display.ctypes.util, 'find_library', lambda name: None)
+    assert display.window_problem() == ''
