@@ -6,8 +6,25 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
 ./scripts/setup.sh >/dev/null
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-# Graph tests use ROS_DOMAIN_ID + 1 .. + 9, one domain per graph they start.
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( 10 * ($$ % 20) + 10 ))}"
+# Graph tests use ROS_DOMAIN_ID + 1 .. + 9, one domain per graph they start. Without a ROS_DOMAIN_ID
+# the run takes one of the 22 blocks 10, 20, .. 220 that no other test run on this machine holds: a
+# lock file per block in TMPDIR, held (fd 9) while this script, pytest and the nodes it starts live.
+if [ -z "${ROS_DOMAIN_ID:-}" ]; then
+  first=$(( $$ % 22 )) ROS_DOMAIN_ID=""
+  if command -v flock >/dev/null; then
+    for i in $(seq 0 21); do
+      base=$(( 10 * ((first + i) % 22) + 10 ))
+      lock="${TMPDIR:-/tmp}/hexapod_hormone_domains_$base.lock"
+      { [ -w "$lock" ] || { [ ! -e "$lock" ] && [ -w "${TMPDIR:-/tmp}" ]; }; } || continue
+      exec 9>>"$lock"
+      if flock -n 9; then ROS_DOMAIN_ID=$base; break; fi
+      exec 9>&-
+    done
+    [ -n "$ROS_DOMAIN_ID" ] || echo "test.sh: every domain block is held by another test run: sharing one" >&2
+  fi
+  ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( 10 * first + 10 ))}"
+fi
+export ROS_DOMAIN_ID
 export PYTHONDONTWRITEBYTECODE=1
 echo "test.sh: ROS_DOMAIN_ID=$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE"
 set +e
