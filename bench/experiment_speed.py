@@ -1,7 +1,7 @@
 """Experiment cost: the closed loop against raw ``stepSimulation``, and the wall time of ``all``.
 
     python bench/experiment_speed.py [--seconds 20] [--chunk 1] [--mechanism iahm]
-                                     [--all-durations 5,10] [--all-mechanisms ahm,iahm] [--jobs N]
+                                     [--all-durations 10,30] [--all-mechanisms ahm,iahm] [--jobs N]
                                      [--from-results results]
 
 1. Overhead. One world on one physics client; the run is cut into triples of chunks A, R, B (each
@@ -19,7 +19,8 @@
 2. Wall time of ``all`` (the paper's 40 runs: walk 10 + damage 5 + 5 per mechanism, ahm and iahm)
    on ``--jobs`` processes at two short durations D1, D2 s per run, extrapolated along the line
    through them to 300 s per run (so the fixed per-run start-up is not scaled; labelled as an
-   extrapolation). ``--from-results DIR`` also sums the measured per-run wall
+   extrapolation), or measured at each duration given otherwise (``--all-durations 300``: the real
+   one, about 6 min here). ``--from-results DIR`` also sums the measured per-run wall
    times of a finished full run.
 """
 import argparse
@@ -134,7 +135,7 @@ def main(argv=None):
     parser.add_argument('--seconds', type=float, default=20.0, help='simulated seconds per method (part 1)')
     parser.add_argument('--chunk', type=float, default=1.0, help='simulated seconds per A or B chunk')
     parser.add_argument('--mechanism', default='iahm', help='mechanism of part 1')
-    parser.add_argument('--all-durations', default='5,10',
+    parser.add_argument('--all-durations', default='10,30',
                         help='D1,D2: s per run of the two reduced "all" runs ("" skips part 2)')
     parser.add_argument('--all-mechanisms', default='ahm,iahm', help='mechanisms of "all" (40 runs for ahm,iahm)')
     parser.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
@@ -157,14 +158,17 @@ def main(argv=None):
 
     if args.all_durations:
         mechanisms = tuple(args.all_mechanisms.split(','))
-        d1, d2 = (float(d) for d in args.all_durations.split(','))
-        (w1, n, r1), (w2, _, r2) = (all_wall_time(d, mechanisms, args.jobs) for d in (d1, d2))
-        for d, w, r in ((d1, w1, r1), (d2, w2, r2)):
+        durations = [float(d) for d in args.all_durations.split(',')]
+        measured = [all_wall_time(d, mechanisms, args.jobs) for d in durations]
+        for d, (w, n, r) in zip(durations, measured):
             print(f'[2] "all" ({"+".join(mechanisms)}): {n} runs x {d:g} s on {args.jobs} processes: wall {w:.1f} s '
                   f'measured (mean {sum(r) / len(r):.2f} s per run in its worker)')
-        full = w1 + (w2 - w1) * (FULL_DURATION - d1) / (d2 - d1)
-        print(f'    EXTRAPOLATED along the line through these two to {n} runs x {FULL_DURATION:g} s: ~{full:.0f} s '
-              f'= {full / 60:.1f} min (aim <= 90 s)')
+        if len(durations) == 2 and FULL_DURATION not in durations:
+            (d1, d2), (w1, w2) = durations, [w for w, _, _ in measured]
+            full = w1 + (w2 - w1) * (FULL_DURATION - d1) / (d2 - d1)
+            print(f'    EXTRAPOLATED along the line through these two to {measured[0][1]} runs x '
+                  f'{FULL_DURATION:g} s: ~{full:.0f} s = {full / 60:.1f} min (aim <= 90 s; an estimate: '
+                  f'--all-durations {FULL_DURATION:g} measures it)')
     if args.from_results is not None:
         docs = [json.loads(f.read_text()) for f in args.from_results.rglob('seed_*.json')]
         docs = [d for d in docs if d['duration'] == FULL_DURATION and not d['scenario'].startswith('sweep/')]
