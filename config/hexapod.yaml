@@ -9,6 +9,7 @@
     timing: lockstep           # lockstep | realtime
     control_period: 0.1        # s (MODEL.md §1: 10 Hz)
     seed: 0
+    gui: false                 # sim node: true opens the PyBullet window
     cpg:
       self_weight: 1.4
       cross_weight: 0.18
@@ -54,7 +55,3 @@
       mode: lifted             # lifted | limp | locked (set at start, shared by sim and injector)
       schedule: ""             # timed damage, e.g. "90:R2,L3" (disable R2 and L3 at t = 90 s); set at
                                # start, shared by injector, sim and gland (lock-step holds that step)
-
-hexapod_sim:
-  ros__parameters:
-    gui: false                 # true opens the PyBullet window

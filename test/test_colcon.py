@@ -91,6 +91,9 @@ def test_installed_executables_start_nodes_with_remaps_and_parameters(install, t
     ('damage_injector', ['-p', 'damage.schedule:=soon'], 'damage.schedule'),
     ('hormone_node', ['-p', 'hormone.gama:=0.1'], 'unknown parameter(s) hormone.gama'),
     ('sim_node', ['-p', 'gui:=true'], 'the PyBullet window needs an X display and DISPLAY is not set'),
+    # README's pattern: a -p after the parameters file wins over it
+    ('sim_node', ['--params-file', str(ROOT / 'config' / 'hexapod.yaml'), '-p', 'gui:=true'],
+     'the PyBullet window needs an X display and DISPLAY is not set'),
 ])
 def test_installed_executable_refuses_bad_parameters_with_exit_code_2(install, exe, args, message, monkeypatch):
     monkeypatch.delenv('DISPLAY', raising=False)   # without a display PyBullet's GUI ended the process

@@ -74,11 +74,20 @@ def test_a_ros2_param_dump_of_one_node_is_a_config_file(tmp_path):
     assert load_config(path) == Config().replace({'hormone.mi_gain': 0.2})
 
 
+def test_the_shipped_file_has_only_the_shared_section():
+    """rcl applies a node's own section of a parameters file after the command line's -p (which
+    counts as /**), so a key there would ignore ``--params-file config/hexapod.yaml -p gui:=true``."""
+    assert list(yaml.safe_load(share_file('config', 'hexapod.yaml').read_text())) == ['/**']
+
+
 def test_merged_file_keeps_each_override_in_the_section_of_its_key(tmp_path):
-    target = tmp_path / 'params.yaml'
-    write_params_file(share_file('config', 'hexapod.yaml'), target, {'gui': True, 'hormone.gamma': 0.001})
+    source, target = tmp_path / 'source.yaml', tmp_path / 'params.yaml'
+    source.write_text(share_file('config', 'hexapod.yaml').read_text().replace('    gui: false', '')
+                      + 'hexapod_sim:\n  ros__parameters:\n    gui: false\n')
+    write_params_file(source, target, {'gui': True, 'hormone.gamma': 0.001})
     doc = yaml.safe_load(target.read_text())
     assert list(doc) == ['/**', 'hexapod_sim'] and doc['hexapod_sim']['ros__parameters']['gui'] is True
+    assert 'gui' not in doc['/**']['ros__parameters']
     assert doc['/**']['ros__parameters']['hormone']['gamma'] == 0.001
     assert load_config(target) == Config().replace({'gui': True, 'hormone.gamma': 0.001})
 

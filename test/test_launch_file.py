@@ -96,7 +96,7 @@ def test_values_are_merged_into_one_file_beside_the_record(launch_file, tmp_path
     assert (config.mechanism, config.seed, config.gui, config.timing, config.damage.schedule) == \
         ('ahm', 3, True, 'realtime', '2:R2')
     doc = yaml.safe_load(Path(params).read_text())
-    assert doc['hexapod_sim']['ros__parameters']['gui'] is True    # where the shipped file keeps it
+    assert doc['/**']['ros__parameters']['gui'] is True    # where the shipped file keeps it
     recorder = nodes['hexapod_recorder']
     assert recorder['executable'] == 'recorder' and 'recorder' in console_scripts()
     assert recorder['arguments'] == ['--out', str(record), '--duration', '5']
