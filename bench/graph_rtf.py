@@ -2,7 +2,8 @@
 
 - lock-step real-time factor of the nine nodes (sim, six CPGs, gland, damage injector) over
   --seconds of sim time (target >= 10, aim 20), from /clock samples that a probe takes only at the
-  start, the end and a few times between (no standing extra reader); the same with
+  start, the end and a few times between (no standing extra reader); then the same without the sim
+  node's CPU wake-up latency request (``cpu_wakeup_latency_us:=-1``), and the ratio of the two; the same with
   scripts/launch.sh's recorder attached (it subscribes to 28 topics), from two /clock samples
   taken once the record has its first row and once it reaches 90 % of the run, with how far the
   record then trailed /clock (a recorder that falls behind would make its rows' pace the wrong
@@ -31,6 +32,7 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from hexapod_hormone.core.config import load_config  # noqa: E402
 from hexapod_hormone.experiments.closed_loop import ClosedLoop  # noqa: E402
+from hexapod_hormone.nodes import wakeup_latency  # noqa: E402
 from hexapod_hormone.sim.world import World  # noqa: E402
 
 
@@ -113,10 +115,12 @@ def clock_sample(probe, after=0.0, timeout=120.0):
         probe.node.destroy_subscription(sub)
 
 
-def nine_nodes(seconds, domain):
-    """Start the nine nodes with the shipped parameters; returns (RTF from /clock, peak RSS MB)."""
+def nine_nodes(seconds, domain, sim_args=()):
+    """Start the nine nodes with the shipped parameters (and ``sim_args`` for the sim node); returns
+    (RTF from /clock, peak RSS MB, the CPU wake-up latency limit in effect meanwhile in us, or None
+    if it cannot be read)."""
     params = str(ROOT / 'config' / 'hexapod.yaml')
-    commands = [['sim_node'], *[['cpg_node', '-p', f'leg:={leg}'] for leg in ('L1', 'L2', 'L3', 'R1', 'R2', 'R3')],
+    commands = [['sim_node', *sim_args], *[['cpg_node', '-p', f'leg:={leg}'] for leg in ('L1', 'L2', 'L3', 'R1', 'R2', 'R3')],
                 ['hormone_node'], ['damage_injector']]
     procs, probe = [], None
     try:
@@ -132,6 +136,7 @@ def nine_nodes(seconds, domain):
             wall1, sim1 = clock_sample(probe)
         rtf = (sim1 - sim0) / (wall1 - wall0)
         peak = rss_mb([p.pid for p in procs])
+        latency = wakeup_latency.current()
     finally:
         if probe is not None:
             probe.close()
@@ -143,7 +148,13 @@ def nine_nodes(seconds, domain):
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
-    return rtf, peak
+    return rtf, peak, latency
+
+
+def _limit(microseconds):
+    if microseconds is None:
+        return f'unknown ({wakeup_latency.DEVICE} needs root to read)'
+    return f'{microseconds} us' if microseconds < 2**31 - 1 else 'none'
 
 
 def main():
@@ -154,7 +165,8 @@ def main():
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     domain = int(os.environ.get('ROS_DOMAIN_ID', '0')) + 5
     with tempfile.TemporaryDirectory() as tmp:
-        nine_rtf, nine_rss = nine_nodes(options.seconds, domain)
+        nine_rtf, nine_rss, latency = nine_nodes(options.seconds, domain)
+        halting_rtf, _, halting_latency = nine_nodes(options.seconds, domain, ('-p', 'cpu_wakeup_latency_us:=-1'))
         graph_rtf, lag, tail, peak, _ = graph_run(Path(tmp) / 'lockstep', options.seconds, 'lockstep')
         config = load_config()   # the sim node's World: no joint-power readout (no topic carries it)
         loop = ClosedLoop(config, world=World(config, measure_power=False))
@@ -167,6 +179,9 @@ def main():
                          r'(\d+) periods missed',
                          rt_graph.log('hexapod_sim'))
     print(f'lock-step, nine nodes:      {options.seconds:.0f} s sim, RTF {nine_rtf:.1f} (target >= 10, aim 20)')
+    print(f'  without the CPU wake-up latency request (sim node, cpu_wakeup_latency_us -1): RTF {halting_rtf:.1f}; '
+          f'with / without = {nine_rtf / halting_rtf:.2f} (latency limit in effect: {_limit(latency)} with, '
+          f'{_limit(halting_latency)} without)')
     print(f'lock-step, launch.sh graph: RTF {graph_rtf:.1f} (nine nodes + recorder, /clock from the first recorded row '
           f'to 90 %; the record then trailed /clock by {lag:.1f} s; {tail:.1f} s from the last row to the end: '
           'stopping the nodes, drawing the summary)')

@@ -10,6 +10,8 @@
     control_period: 0.1        # s (MODEL.md §1: 10 Hz)
     seed: 0
     gui: false                 # sim node: true opens the PyBullet window
+    cpu_wakeup_latency_us: 0   # sim node, lock-step: idle CPUs poll while it runs (a PM QoS request;
+                               # needs root, else only slower where idle CPUs halt); -1: no request
     cpg:
       self_weight: 1.4
       cross_weight: 0.18

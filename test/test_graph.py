@@ -4,10 +4,12 @@ One graph (lock-step, iAHM, no scheduled damage) serves every test of this modul
 change it (damage, a killed CPG node) undo what they did or come last.
 """
 import math
+import os
 import re
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,6 +25,7 @@ from std_srvs.srv import SetBool, Trigger
 from graph_harness import EXECUTABLES, Graph, Probe, assert_stopped_cleanly, ros_env, wait_until
 from hexapod_hormone.core.config import Config
 from hexapod_hormone.core.legs import LEGS, joint_names
+from hexapod_hormone.nodes import wakeup_latency
 from hexapod_hormone.sim.world import World
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -302,6 +305,28 @@ def test_pause_holds_sim_time_and_resume_continues(graph):
     assert sim_time(probe, timeout=15) == held
     assert probe.call(SetBool, '/hexapod_sim/pause', SetBool.Request(data=False)).success
     assert probe.spin_until(lambda: sim_time(probe) > held, timeout=10)
+
+
+def latency_requests(pid):
+    """How many open files of process ``pid`` are the PM QoS CPU latency device."""
+    fds = Path(f'/proc/{pid}/fd')
+    return sum(os.readlink(fd) == wakeup_latency.DEVICE for fd in fds.iterdir() if fd.is_symlink())
+
+
+def test_the_lockstep_sim_holds_a_wakeup_latency_request_while_it_runs(graph):
+    """Held from the start when the device is writable (root), dropped while paused, taken again on
+    resume; otherwise the log says why there is none."""
+    g, probe = graph
+    sim = g.pid_of('sim_node')
+    if not os.access(wakeup_latency.DEVICE, os.W_OK):
+        assert 'no CPU wake-up latency request: ' in g.log('hexapod_sim') and latency_requests(sim) == 0
+        return
+    assert 'holding a CPU wake-up latency request of 0 us' in g.log('hexapod_sim')
+    assert latency_requests(sim) == 1
+    assert probe.call(SetBool, '/hexapod_sim/pause', SetBool.Request(data=True)).success
+    assert latency_requests(sim) == 0
+    assert probe.call(SetBool, '/hexapod_sim/pause', SetBool.Request(data=False)).success
+    assert latency_requests(sim) == 1
 
 
 def test_reset_restarts_sim_time_and_hormone(graph):

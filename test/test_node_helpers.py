@@ -1,11 +1,14 @@
 """The nodes' pure helpers and the parameter layer, in one process (no subprocesses, no DDS peers)."""
 import math
+import os
 import re
+import struct
 import types
 from collections import deque
 
 import numpy as np
 import pytest
+
 from builtin_interfaces.msg import Time
 import rclpy
 from rclpy.parameter import Parameter
@@ -21,6 +24,8 @@ from hexapod_hormone.nodes.params import ConfigParameters, StartupError, select_
 from hexapod_hormone.nodes.interface import MAX_STEPS_AHEAD, command_offset, parse_command, stamp
 from hexapod_hormone.nodes.recorder import MAX_LAG, Recorder
 from hexapod_hormone.nodes.sim_node import body_twist
+from hexapod_hormone.nodes import wakeup_latency
+from hexapod_hormone.nodes.wakeup_latency import WakeupLatency
 
 
 @pytest.mark.parametrize('step,period,sec,nanosec', [(0, 0.1, 0, 0), (3, 0.1, 0, 300_000_000),
@@ -404,3 +409,32 @@ def test_a_late_recorder_writes_a_scheduled_damage_from_its_step_whatever_the_or
     rows = list(csv_module.DictReader(open(tmp_path / 'late.csv')))
     assert [r['enabled_R2'] for r in rows[85:96]] == ['1.0'] * 5 + ['0.0'] * 6
     assert {r['enabled_L1'] for r in rows} == {'1.0'}
+
+
+@pytest.mark.parametrize('microseconds', [0, 20, 2**31 - 1])
+def test_a_wakeup_latency_request_writes_its_value_and_holds_the_file_until_released(tmp_path, microseconds):
+    device = tmp_path / 'cpu_dma_latency'
+    device.write_bytes(b'')
+    request = WakeupLatency(microseconds, device=str(device))
+    assert request.held and request.problem == ''
+    assert device.read_bytes() == struct.pack('=i', microseconds)   # the kernel reads a binary s32
+    assert os.readlink(f'/proc/self/fd/{request.fd}') == str(device)
+    assert f'holding a CPU wake-up latency request of {microseconds} us' in request.describe()
+    fd = request.fd
+    request.release()
+    assert not request.held and not os.path.exists(f'/proc/self/fd/{fd}')
+    request.release()                                                 # twice is harmless
+    assert wakeup_latency.current(str(device)) == microseconds
+
+
+@pytest.mark.parametrize('microseconds,device,problem', [
+    (-1, None, 'not requested (cpu_wakeup_latency_us < 0)'),
+    (0, 'missing/dir/cpu_dma_latency', 'No such file or directory'),
+])
+def test_a_wakeup_latency_request_that_cannot_be_made_says_why_and_changes_nothing(tmp_path, microseconds, device,
+                                                                                 problem):
+    path = str(tmp_path / device) if device else str(tmp_path / 'untouched')
+    request = WakeupLatency(microseconds, device=path)
+    assert not request.held and problem in request.problem
+    assert 'no CPU wake-up latency request: ' in request.describe() and not os.path.exists(path)
+    assert wakeup_latency.current(path) is None

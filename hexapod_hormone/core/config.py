@@ -115,6 +115,7 @@ class Config:
     control_period: float = _f(0.1, 'control step dt_c (s)', 0.01, 1.0)
     seed: int = _f(0, 'seed of the run (noise, jitter)', 0, 2**31 - 1)
     gui: bool = _f(False, 'open the PyBullet GUI window instead of running headless')
+    cpu_wakeup_latency_us: int = _f(0, 'lock-step only: while it runs, the sim node asks the kernel to keep every CPU\'s wake-up latency at most this (us; Linux PM QoS, /dev/cpu_dma_latency, which needs root), so idle CPUs poll instead of halting and the graph\'s message chain is not held up waking them; -1 makes no request', -1, 2**31 - 1)
     cpg: CpgConfig = field(default_factory=CpgConfig)
     hormone: HormoneConfig = field(default_factory=HormoneConfig)
     receptors: ReceptorConfig = field(default_factory=ReceptorConfig)

@@ -7,7 +7,8 @@ While a command is missing the node holds, says which legs it waits for, and rep
 changes the disabled legs, the node publishes ``/clock`` first and holds the rest of the step until
 the damage injector's ``enabled`` samples have made that change, so the damage lands at exactly
 that step, as in the in-process runner. Real-time: a steady timer steps every control period with
-the latest commands.
+the latest commands. While lock-step runs (not paused) the node holds a CPU wake-up latency
+request (``cpu_wakeup_latency_us``, wakeup_latency).
 """
 import math
 import time
@@ -28,6 +29,7 @@ from . import interface as ifc
 from .damage_hold import DamageHold
 from .entry import run
 from .params import ConfigParameters, StartupError
+from .wakeup_latency import WakeupLatency
 
 WAIT_WARNING_S = 1.0      # hold this long before naming the missing legs
 STARTUP_SETTLE_S = 0.5    # lock-step: once every chain endpoint exists, let observers match too
@@ -45,7 +47,7 @@ class SimNode(Node):
     def __init__(self):
         super().__init__(ifc.SIM_NODE)
         self.params = ConfigParameters(self, ('mechanism', 'timing', 'control_period', 'seed', 'gui',
-                                              'sim.', 'damage.'))
+                                              'cpu_wakeup_latency_us', 'sim.', 'damage.'))
         config = self.params.config
         from ..sim.display import display_problem
         from ..sim.world import World
@@ -67,6 +69,10 @@ class SimNode(Node):
         self._create_interfaces()
         self.get_logger().info(f'{config.timing} mode, {config.mechanism}, physics dt '
                                f'{config.physics_dt * 1e3:.3f} ms, {"GUI" if config.gui else "headless"}')
+        self.wakeup = None
+        self._hold_wakeup_latency(self.lockstep)
+        if self.lockstep:
+            self.get_logger().info(self.wakeup.describe())
         self.obs = self.world.reset()
         if self.lockstep:
             self.ready_since, self.last_warning = None, 0.0
@@ -321,9 +327,18 @@ class SimNode(Node):
                                'every leg)' if disabled else ''))
         return response
 
+    def _hold_wakeup_latency(self, hold):
+        """Take the wake-up latency request (lock-step, running), or drop it (paused, stopping)."""
+        if hold and self.wakeup is None:
+            self.wakeup = WakeupLatency(self.params.config.cpu_wakeup_latency_us)
+        elif not hold and self.wakeup is not None:
+            self.wakeup.release()
+            self.wakeup = None
+
     def _on_pause(self, request, response):
         was = self.paused
         self.paused = bool(request.data)
+        self._hold_wakeup_latency(self.lockstep and not self.paused)   # a paused graph idles: let CPUs halt
         response.success = True
         response.message = (f'{"paused" if self.paused else "running"}'
                             f'{" (unchanged)" if was == self.paused else ""} at t = {self.obs.t:.1f} s')
@@ -341,6 +356,7 @@ class SimNode(Node):
     def destroy_node(self):
         if not self.lockstep:
             self.get_logger().info(self.lateness_summary())
+        self._hold_wakeup_latency(False)
         self.world.close()
         return super().destroy_node()
 
