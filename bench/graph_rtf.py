@@ -2,8 +2,9 @@
 
 - lock-step real-time factor of the nine nodes (sim, six CPGs, gland, damage injector) over
   --seconds of sim time (target >= 10, aim 20), from /clock samples that a probe takes only at the
-  start, the end and a few times between (no standing extra reader); then the same without the sim
-  node's CPU wake-up latency request (``cpu_wakeup_latency_us:=-1``), and the ratio of the two; the same with
+  start, the end and a few times between (no standing extra reader); run with the shipped
+  parameters, then with ``cpu_idle_poll:=off`` (idle CPUs left to halt), then shipped again, and
+  the ratio of the two shipped runs' mean to the other (see hexapod_hormone/nodes/idle_poll.py); the same with
   scripts/launch.sh's recorder attached (it subscribes to 28 topics), from two /clock samples
   taken once the record has its first row and once it reaches 90 % of the run, with how far the
   record then trailed /clock (a recorder that falls behind would make its rows' pace the wrong
@@ -32,7 +33,7 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from hexapod_hormone.core.config import load_config  # noqa: E402
 from hexapod_hormone.experiments.closed_loop import ClosedLoop  # noqa: E402
-from hexapod_hormone.nodes import wakeup_latency  # noqa: E402
+from hexapod_hormone.nodes import idle_poll  # noqa: E402
 from hexapod_hormone.sim.world import World  # noqa: E402
 
 
@@ -136,7 +137,7 @@ def nine_nodes(seconds, domain, sim_args=()):
             wall1, sim1 = clock_sample(probe)
         rtf = (sim1 - sim0) / (wall1 - wall0)
         peak = rss_mb([p.pid for p in procs])
-        latency = wakeup_latency.current()
+        latency = idle_poll.current_limit()
     finally:
         if probe is not None:
             probe.close()
@@ -153,8 +154,8 @@ def nine_nodes(seconds, domain, sim_args=()):
 
 def _limit(microseconds):
     if microseconds is None:
-        return f'unknown ({wakeup_latency.DEVICE} needs root to read)'
-    return f'{microseconds} us' if microseconds < 2**31 - 1 else 'none'
+        return f'unknown ({idle_poll.DEVICE} needs root to read)'
+    return 'none' if microseconds >= idle_poll.NO_LIMIT_US else f'{microseconds} us'
 
 
 def main():
@@ -166,7 +167,8 @@ def main():
     domain = int(os.environ.get('ROS_DOMAIN_ID', '0')) + 5
     with tempfile.TemporaryDirectory() as tmp:
         nine_rtf, nine_rss, latency = nine_nodes(options.seconds, domain)
-        halting_rtf, _, halting_latency = nine_nodes(options.seconds, domain, ('-p', 'cpu_wakeup_latency_us:=-1'))
+        halting_rtf, _, halting_latency = nine_nodes(options.seconds, domain, ('-p', 'cpu_idle_poll:=off'))
+        again_rtf, _, _ = nine_nodes(options.seconds, domain)
         graph_rtf, lag, tail, peak, _ = graph_run(Path(tmp) / 'lockstep', options.seconds, 'lockstep')
         config = load_config()   # the sim node's World: no joint-power readout (no topic carries it)
         loop = ClosedLoop(config, world=World(config, measure_power=False))
@@ -179,9 +181,10 @@ def main():
                          r'(\d+) periods missed',
                          rt_graph.log('hexapod_sim'))
     print(f'lock-step, nine nodes:      {options.seconds:.0f} s sim, RTF {nine_rtf:.1f} (target >= 10, aim 20)')
-    print(f'  without the CPU wake-up latency request (sim node, cpu_wakeup_latency_us -1): RTF {halting_rtf:.1f}; '
-          f'with / without = {nine_rtf / halting_rtf:.2f} (latency limit in effect: {_limit(latency)} with, '
-          f'{_limit(halting_latency)} without)')
+    print(f'  cpu_idle_poll:=off (idle CPUs halt), between two runs with the shipped parameters: RTF '
+          f'{halting_rtf:.1f}, against {nine_rtf:.1f} and {again_rtf:.1f}: shipped / off = '
+          f'{(nine_rtf + again_rtf) / 2 / halting_rtf:.2f} (CPU latency limit in effect: {_limit(latency)} shipped, '
+          f'{_limit(halting_latency)} off)')
     print(f'lock-step, launch.sh graph: RTF {graph_rtf:.1f} (nine nodes + recorder, /clock from the first recorded row '
           f'to 90 %; the record then trailed /clock by {lag:.1f} s; {tail:.1f} s from the last row to the end: '
           'stopping the nodes, drawing the summary)')

@@ -10,8 +10,8 @@
     control_period: 0.1        # s (MODEL.md §1: 10 Hz)
     seed: 0
     gui: false                 # sim node: true opens the PyBullet window
-    cpu_wakeup_latency_us: 0   # sim node, lock-step: idle CPUs poll while it runs (a PM QoS request;
-                               # needs root, else only slower where idle CPUs halt); -1: no request
+    cpu_idle_poll: auto        # sim node, lock-step: keep idle CPUs polling while the run goes on (a PM QoS
+                               # request, needs root): auto = on a haltpoll KVM guest | on | off
     cpg:
       self_weight: 1.4
       cross_weight: 0.18

@@ -25,7 +25,7 @@ from std_srvs.srv import SetBool, Trigger
 from graph_harness import EXECUTABLES, Graph, Probe, assert_stopped_cleanly, ros_env, wait_until
 from hexapod_hormone.core.config import Config
 from hexapod_hormone.core.legs import LEGS, joint_names
-from hexapod_hormone.nodes import wakeup_latency
+from hexapod_hormone.nodes import idle_poll
 from hexapod_hormone.sim.world import World
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -307,26 +307,33 @@ def test_pause_holds_sim_time_and_resume_continues(graph):
     assert probe.spin_until(lambda: sim_time(probe) > held, timeout=10)
 
 
-def latency_requests(pid):
+def idle_poll_requests(pid):
     """How many open files of process ``pid`` are the PM QoS CPU latency device."""
     fds = Path(f'/proc/{pid}/fd')
-    return sum(os.readlink(fd) == wakeup_latency.DEVICE for fd in fds.iterdir() if fd.is_symlink())
+    return sum(os.readlink(fd) == idle_poll.DEVICE for fd in fds.iterdir() if fd.is_symlink())
 
 
-def test_the_lockstep_sim_holds_a_wakeup_latency_request_while_it_runs(graph):
-    """Held from the start when the device is writable (root), dropped while paused, taken again on
-    resume; otherwise the log says why there is none."""
+def expected_idle_poll():
+    """Whether the graph's sim node (shipped parameters: lock-step, cpu_idle_poll auto) can keep idle
+    CPUs polling here: the cpuidle driver is haltpoll and the device is writable (root)."""
+    return (idle_poll.wanted(Config(), idle_poll.cpuidle_driver())[0]
+            and os.access(idle_poll.DEVICE, os.W_OK))
+
+
+def test_the_lockstep_sim_keeps_idle_cpus_polling_while_it_runs(graph):
+    """Requested from the start where cpu_idle_poll auto wants it and root may, dropped while paused,
+    taken again on resume; otherwise the log says why there is none."""
     g, probe = graph
     sim = g.pid_of('sim_node')
-    if not os.access(wakeup_latency.DEVICE, os.W_OK):
-        assert 'no CPU wake-up latency request: ' in g.log('hexapod_sim') and latency_requests(sim) == 0
+    if not expected_idle_poll():
+        assert 'idle CPUs left alone: ' in g.log('hexapod_sim') and idle_poll_requests(sim) == 0
         return
-    assert 'holding a CPU wake-up latency request of 0 us' in g.log('hexapod_sim')
-    assert latency_requests(sim) == 1
+    assert 'keeping idle CPUs polling while lock-step runs' in g.log('hexapod_sim')
+    assert idle_poll_requests(sim) == 1
     assert probe.call(SetBool, '/hexapod_sim/pause', SetBool.Request(data=True)).success
-    assert latency_requests(sim) == 0
+    assert idle_poll_requests(sim) == 0
     assert probe.call(SetBool, '/hexapod_sim/pause', SetBool.Request(data=False)).success
-    assert latency_requests(sim) == 1
+    assert idle_poll_requests(sim) == 1
 
 
 def test_reset_restarts_sim_time_and_hormone(graph):
@@ -392,6 +399,7 @@ def test_killed_cpg_node_is_named_within_two_seconds_and_a_restarted_one_resumes
     probe.spin_until(lambda: False, timeout=1.0)
     assert sim_time(probe, timeout=5) == held                    # it holds: sim time stands still
     assert g.pid_of('sim_node') and g.pid_of('hormone_node')    # and keeps running as a process
+    assert idle_poll_requests(g.pid_of('sim_node')) == 0       # held up, it lets idle CPUs halt
     commands = probe.collect(JointState, '/hexapod/R3/joint_command', HISTORY)  # all, even before matching
     log = g.out / 'logs' / 'replacement_cpg_R3.log'
     replacement = subprocess.Popen([str(EXECUTABLES / 'cpg_node'), '--ros-args', '--params-file',
@@ -399,6 +407,7 @@ def test_killed_cpg_node_is_named_within_two_seconds_and_a_restarted_one_resumes
                                    env=ros_env(g.domain), stdout=open(log, 'w'), stderr=subprocess.STDOUT)
     try:
         assert probe.spin_until(lambda: sim_time(probe) > held + 1.0, timeout=30)
+        assert idle_poll_requests(g.pid_of('sim_node')) == int(expected_idle_poll())   # running again
         # it took up the run at the held step (its receptor slot depends on the step index)
         assert probe.spin_until(lambda: commands, timeout=10)
         first = commands[0].header.stamp

@@ -24,8 +24,8 @@ from hexapod_hormone.nodes.params import ConfigParameters, StartupError, select_
 from hexapod_hormone.nodes.interface import MAX_STEPS_AHEAD, command_offset, parse_command, stamp
 from hexapod_hormone.nodes.recorder import MAX_LAG, Recorder
 from hexapod_hormone.nodes.sim_node import body_twist
-from hexapod_hormone.nodes import wakeup_latency
-from hexapod_hormone.nodes.wakeup_latency import WakeupLatency
+from hexapod_hormone.nodes import idle_poll
+from hexapod_hormone.nodes.idle_poll import IdlePollRequest
 
 
 @pytest.mark.parametrize('step,period,sec,nanosec', [(0, 0.1, 0, 0), (3, 0.1, 0, 300_000_000),
@@ -411,30 +411,42 @@ def test_a_late_recorder_writes_a_scheduled_damage_from_its_step_whatever_the_or
     assert {r['enabled_L1'] for r in rows} == {'1.0'}
 
 
-@pytest.mark.parametrize('microseconds', [0, 20, 2**31 - 1])
-def test_a_wakeup_latency_request_writes_its_value_and_holds_the_file_until_released(tmp_path, microseconds):
+@pytest.mark.parametrize('timing,mode,driver,wanted', [
+    ('lockstep', 'auto', 'haltpoll', True),
+    ('lockstep', 'auto', 'intel_idle', False),
+    ('lockstep', 'auto', '', False),             # no cpuidle driver to read (not Linux, no sysfs)
+    ('lockstep', 'on', 'intel_idle', True),
+    ('lockstep', 'off', 'haltpoll', False),
+    ('realtime', 'on', 'haltpoll', False),       # it idles most of each period
+])
+def test_idle_poll_is_wanted_in_lockstep_where_the_mode_and_the_cpuidle_driver_say_so(timing, mode, driver, wanted):
+    config = Config().replace({'timing': timing, 'cpu_idle_poll': mode})
+    got, why_not = idle_poll.wanted(config, driver)
+    assert got is wanted and (why_not == '') is wanted
+
+
+def test_cpuidle_driver_is_read_from_sysfs_or_empty(tmp_path):
+    (tmp_path / 'current_driver').write_text('haltpoll\n')
+    assert idle_poll.cpuidle_driver(str(tmp_path / 'current_driver')) == 'haltpoll'
+    assert idle_poll.cpuidle_driver(str(tmp_path / 'none')) == ''
+
+
+def test_an_idle_poll_request_writes_0_and_holds_the_file_until_released(tmp_path):
     device = tmp_path / 'cpu_dma_latency'
     device.write_bytes(b'')
-    request = WakeupLatency(microseconds, device=str(device))
+    request = IdlePollRequest(device=str(device))
     assert request.held and request.problem == ''
-    assert device.read_bytes() == struct.pack('=i', microseconds)   # the kernel reads a binary s32
+    assert device.read_bytes() == struct.pack('=i', 0)               # the kernel reads a binary s32
     assert os.readlink(f'/proc/self/fd/{request.fd}') == str(device)
-    assert f'holding a CPU wake-up latency request of {microseconds} us' in request.describe()
     fd = request.fd
     request.release()
     assert not request.held and not os.path.exists(f'/proc/self/fd/{fd}')
     request.release()                                                 # twice is harmless
-    assert wakeup_latency.current(str(device)) == microseconds
+    assert idle_poll.current_limit(str(device)) == 0
 
 
-@pytest.mark.parametrize('microseconds,device,problem', [
-    (-1, None, 'not requested (cpu_wakeup_latency_us < 0)'),
-    (0, 'missing/dir/cpu_dma_latency', 'No such file or directory'),
-])
-def test_a_wakeup_latency_request_that_cannot_be_made_says_why_and_changes_nothing(tmp_path, microseconds, device,
-                                                                                 problem):
-    path = str(tmp_path / device) if device else str(tmp_path / 'untouched')
-    request = WakeupLatency(microseconds, device=path)
-    assert not request.held and problem in request.problem
-    assert 'no CPU wake-up latency request: ' in request.describe() and not os.path.exists(path)
-    assert wakeup_latency.current(path) is None
+def test_an_idle_poll_request_that_cannot_be_made_says_why_and_changes_nothing(tmp_path):
+    path = str(tmp_path / 'missing' / 'cpu_dma_latency')
+    request = IdlePollRequest(device=path)
+    assert not request.held and 'No such file or directory' in request.problem
+    assert not os.path.exists(path) and idle_poll.current_limit(path) is None

@@ -115,7 +115,11 @@ class Config:
     control_period: float = _f(0.1, 'control step dt_c (s)', 0.01, 1.0)
     seed: int = _f(0, 'seed of the run (noise, jitter)', 0, 2**31 - 1)
     gui: bool = _f(False, 'open the PyBullet GUI window instead of running headless')
-    cpu_wakeup_latency_us: int = _f(0, 'lock-step only: while it runs, the sim node asks the kernel to keep every CPU\'s wake-up latency at most this (us; Linux PM QoS, /dev/cpu_dma_latency, which needs root), so idle CPUs poll instead of halting and the graph\'s message chain is not held up waking them; -1 makes no request', -1, 2**31 - 1)
+    cpu_idle_poll: str = _f('auto', 'lock-step only: while the run goes on, the sim node keeps idle CPUs polling '
+                            'instead of halting (a PM QoS CPU latency request of 0 us on /dev/cpu_dma_latency: '
+                            'machine-wide, needs root), so the message chain does not wait for halted CPUs to wake; '
+                            'auto = where the cpuidle driver is haltpoll (a KVM guest), on = wherever it can, '
+                            'off = never', choices=('auto', 'on', 'off'))
     cpg: CpgConfig = field(default_factory=CpgConfig)
     hormone: HormoneConfig = field(default_factory=HormoneConfig)
     receptors: ReceptorConfig = field(default_factory=ReceptorConfig)

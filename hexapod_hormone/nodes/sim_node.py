@@ -7,8 +7,8 @@ While a command is missing the node holds, says which legs it waits for, and rep
 changes the disabled legs, the node publishes ``/clock`` first and holds the rest of the step until
 the damage injector's ``enabled`` samples have made that change, so the damage lands at exactly
 that step, as in the in-process runner. Real-time: a steady timer steps every control period with
-the latest commands. While lock-step runs (not paused) the node holds a CPU wake-up latency
-request (``cpu_wakeup_latency_us``, wakeup_latency).
+the latest commands. While lock-step runs (not paused, not held up) the node may keep idle CPUs
+polling (``cpu_idle_poll``, idle_poll).
 """
 import math
 import time
@@ -29,7 +29,7 @@ from . import interface as ifc
 from .damage_hold import DamageHold
 from .entry import run
 from .params import ConfigParameters, StartupError
-from .wakeup_latency import WakeupLatency
+from .idle_poll import IdlePollRequest, cpuidle_driver, wanted
 
 WAIT_WARNING_S = 1.0      # hold this long before naming the missing legs
 STARTUP_SETTLE_S = 0.5    # lock-step: once every chain endpoint exists, let observers match too
@@ -47,7 +47,7 @@ class SimNode(Node):
     def __init__(self):
         super().__init__(ifc.SIM_NODE)
         self.params = ConfigParameters(self, ('mechanism', 'timing', 'control_period', 'seed', 'gui',
-                                              'cpu_wakeup_latency_us', 'sim.', 'damage.'))
+                                              'cpu_idle_poll', 'sim.', 'damage.'))
         config = self.params.config
         from ..sim.display import display_problem
         from ..sim.world import World
@@ -69,10 +69,10 @@ class SimNode(Node):
         self._create_interfaces()
         self.get_logger().info(f'{config.timing} mode, {config.mechanism}, physics dt '
                                f'{config.physics_dt * 1e3:.3f} ms, {"GUI" if config.gui else "headless"}')
-        self.wakeup = None
-        self._hold_wakeup_latency(self.lockstep)
-        if self.lockstep:
-            self.get_logger().info(self.wakeup.describe())
+        self.idle_poll, why_not = wanted(config, cpuidle_driver())
+        self.idle_request, self.idle_poll_logged = None, False
+        if self.lockstep and not self.idle_poll:
+            self.get_logger().info(f'idle CPUs left alone: {why_not}')
         self.obs = self.world.reset()
         if self.lockstep:
             self.ready_since, self.last_warning = None, 0.0
@@ -137,6 +137,7 @@ class SimNode(Node):
         self._wait_from_now()
         if not grace:
             self.accepting = True
+            self._poll_idle_cpus(self.lockstep and not self.paused)
             self._publish(obs)
             return
         self.accepting = False
@@ -151,6 +152,8 @@ class SimNode(Node):
         self._publish(self.obs)
 
     def _step(self):
+        if self.idle_poll and self.idle_request is None and self.lockstep:
+            self._poll_idle_cpus(True)    # again, after a hold
         self.obs = self.world.step(self.targets)
         self.arrived.clear()
         for leg, (i, targets) in self.early.pop(self.obs.step, {}).items():   # CPGs ahead (_step_offset)
@@ -236,6 +239,7 @@ class SimNode(Node):
         waited = time.monotonic() - self.waiting_since
         missing = [leg for leg in LEGS if leg not in self.arrived]
         if waited >= WAIT_WARNING_S and missing:
+            self._poll_idle_cpus(False)       # a graph held up idles: let CPUs halt
             self._publish_clock(self.obs.step)
             if time.monotonic() - self.last_warning >= 2.0:
                 self.last_warning = time.monotonic()
@@ -327,18 +331,29 @@ class SimNode(Node):
                                'every leg)' if disabled else ''))
         return response
 
-    def _hold_wakeup_latency(self, hold):
-        """Take the wake-up latency request (lock-step, running), or drop it (paused, stopping)."""
-        if hold and self.wakeup is None:
-            self.wakeup = WakeupLatency(self.params.config.cpu_wakeup_latency_us)
-        elif not hold and self.wakeup is not None:
-            self.wakeup.release()
-            self.wakeup = None
+    def _poll_idle_cpus(self, on):
+        """Take the idle-poll request (lock-step running, if ``cpu_idle_poll`` wants it) or drop it
+        (paused, held up, stopping). A request the kernel refuses is not tried again."""
+        if on and self.idle_poll and self.idle_request is None:
+            request = IdlePollRequest()
+            if not request.held:
+                self.idle_poll = False
+                self.get_logger().info(f'idle CPUs left alone: {request.problem} (the request needs write '
+                                       'access to it: root, or a udev rule)')
+                return
+            if not self.idle_poll_logged:
+                self.get_logger().info(f'keeping idle CPUs polling while lock-step runs: a CPU latency request of '
+                                       f'0 us on {request.device}, dropped while paused or held up')
+                self.idle_poll_logged = True
+            self.idle_request = request
+        elif not on and self.idle_request is not None:
+            self.idle_request.release()
+            self.idle_request = None
 
     def _on_pause(self, request, response):
         was = self.paused
         self.paused = bool(request.data)
-        self._hold_wakeup_latency(self.lockstep and not self.paused)   # a paused graph idles: let CPUs halt
+        self._poll_idle_cpus(self.lockstep and not self.paused)   # a paused graph idles: let CPUs halt
         response.success = True
         response.message = (f'{"paused" if self.paused else "running"}'
                             f'{" (unchanged)" if was == self.paused else ""} at t = {self.obs.t:.1f} s')
@@ -356,7 +371,7 @@ class SimNode(Node):
     def destroy_node(self):
         if not self.lockstep:
             self.get_logger().info(self.lateness_summary())
-        self._hold_wakeup_latency(False)
+        self._poll_idle_cpus(False)
         self.world.close()
         return super().destroy_node()
 
