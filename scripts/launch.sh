@@ -113,6 +113,7 @@ for s in "${sets[@]+"${sets[@]}"}"; do args+=(--set "$s"); done
 effective="$("$python" -m hexapod_hormone.core.config "${args[@]}")" || exit 2
 read -r mechanism timing gui schedule <<< "$effective"  # the schedule last: it may hold spaces
 if [ "$gui" = true ] && ! problem="$("$python" -m hexapod_hormone.sim.display 2>&1)"; then
+  problem="${problem##*$'\n'}"      # the reason is the last line (libX11 may have printed before it)
   fail "${problem#\[ERROR\] }"   # no X display, or one that refuses a connection
 fi
 out="${out:-$PWD/runs/$(date +%Y%m%d-%H%M%S)-$mechanism}"

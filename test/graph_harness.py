@@ -3,6 +3,7 @@
 ``scripts/test.sh`` exports ROS_DOMAIN_ID; a run's graphs use the nine domains above it, so
 concurrent runs (other PIDs, other blocks of ten) never see each other.
 """
+import ctypes.util
 import datetime
 import itertools
 import os
@@ -36,6 +37,9 @@ def _executables():
 EXECUTABLES = _executables()
 COLCON = ROOT / '.venv' / 'bin' / 'colcon' if (ROOT / '.venv' / 'bin' / 'colcon').exists() else 'colcon'
 _domains = itertools.count()
+# A DISPLAY with no X server behind it is refused only where libX11 is there to ask (sim/display.py);
+# elsewhere PyBullet's GUI would try it and end the process.
+NEEDS_LIBX11 = pytest.mark.skipif(ctypes.util.find_library('X11') is None, reason='no libX11 to ask the X server')
 
 
 def wait_until(predicate, timeout):

@@ -11,6 +11,8 @@ import time
 import numpy as np
 import pytest
 
+from graph_harness import NEEDS_LIBX11
+
 from hexapod_hormone.core.config import load_config
 from hexapod_hormone.core.legs import LEGS
 from hexapod_hormone.experiments import runner
@@ -249,6 +251,8 @@ def test_gif_of_one_run_is_written_and_small(tmp_path):
     (['sweep', '--set', 'hormone.gamma=0.001', '--damage-at', '1'], 'sweep --scenario walk has no damage'),
     (['damage', '--duration', '3', '--damage-at', 'nan'], '--damage-at nan s must be inside the run'),
     (['damage', '--duration', '3', '--damage-at', '-1'], '--damage-at -1 s must be inside the run'),   # not schedule text
+    (['walk', '--set', 'cpu_idle_poll=on'], '--set cpu_idle_poll: only the ROS graph uses it'),
+    (['sweep', '--set', 'timing=lockstep,realtime'], '--set timing: only the ROS graph uses it'),
 ])
 def test_bad_input_exits_2_with_a_message_and_writes_nothing(tmp_path, capsys, args, message):
     out = tmp_path / 'out'
@@ -273,6 +277,27 @@ def test_a_finished_run_of_another_config_is_kept_unless_overwrite(tmp_path, cap
     walk = json.loads((tmp_path / 'summary.json').read_text())['scenarios']['walk']['iahm']
     assert walk['seeds'] == [0] and walk['durations'] == [2.0]
     assert (tmp_path / 'walk' / 'iahm' / 'seed_1.json').is_file()
+
+
+@pytest.mark.parametrize('key,value', [('cpu_idle_poll', None), ('gui', True), ('timing', 'realtime')])
+def test_a_finished_run_is_the_same_run_whatever_its_graph_only_or_window_keys(tmp_path, capsys, key, value):
+    """A run made before a graph-only key existed (None: its JSON lacks it), or with another gui or
+    timing, computed the same trajectory: it is skipped and summarised, not called another config."""
+    args = ['walk', '--mechanism', 'iahm', '--repeats', '1', '--jobs', '1', '--no-figures', '--duration', '1',
+            '--out', str(tmp_path)]
+    assert main(args) == 0
+    doc_path = tmp_path / 'walk' / 'iahm' / 'seed_0.json'
+    doc = json.loads(doc_path.read_text())
+    if value is None:
+        del doc['config'][key]
+    else:
+        doc['config'][key] = value
+    doc_path.write_text(json.dumps(doc))
+    capsys.readouterr()
+    assert main(args) == 0
+    err = capsys.readouterr().err
+    assert '0 run(s) done, 1 skipped' in err and 'left out' not in err
+    assert json.loads((tmp_path / 'summary.json').read_text())['scenarios']['walk']['iahm']['seeds'] == [0]
 
 
 def test_a_failing_run_is_reported_and_the_others_finish(tmp_path, monkeypatch, capsys):
@@ -317,7 +342,8 @@ def test_an_empty_out_is_refused_rather_than_taken_for_the_current_directory(tmp
 
 
 @pytest.mark.parametrize('display,message', [(None, 'DISPLAY is not set'),
-                                             (':87', 'cannot connect to the X display DISPLAY=:87')])
+                                             pytest.param(':87', 'cannot connect to the X display DISPLAY=:87',
+                                                          marks=NEEDS_LIBX11)])
 def test_gui_without_a_display_is_refused_before_anything_is_written(tmp_path, capsys, monkeypatch, display,
                                                                      message):
     """PyBullet would end the worker process ("cannot connect to X server") instead of raising. No X

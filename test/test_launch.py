@@ -14,8 +14,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
 
-from graph_harness import (EXECUTABLES, ROOT, Graph, Probe, assert_stopped_cleanly, fake_ros2, new_domain, ros_env,
-                           wait_until)
+from graph_harness import (EXECUTABLES, NEEDS_LIBX11, ROOT, Graph, Probe, assert_stopped_cleanly, fake_ros2,
+                           new_domain, ros_env, wait_until)
 from hexapod_hormone.core.legs import LEGS
 from hexapod_hormone.nodes.damage_hold import WAIT_S
 from hexapod_hormone.nodes.interface import LATCHED
@@ -186,6 +186,7 @@ def test_bad_launch_arguments_are_refused_with_exit_2_before_anything_starts(tmp
     assert not (tmp_path / 'run').exists() and 'Traceback' not in result.stderr
 
 
+@NEEDS_LIBX11
 def test_gui_on_a_display_without_an_x_server_is_refused_before_anything_starts(tmp_path):
     """DISPLAY set, nothing listening there: PyBullet ended the sim node, leaving a run folder with a
     header-only record."""

@@ -5,6 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from graph_harness import NEEDS_LIBX11
+
 from hexapod_hormone.core.config import Config
 from hexapod_hormone.core.cpg import LegCpg
 from hexapod_hormone.core.legs import ALL_JOINTS, LEGS
@@ -275,7 +277,8 @@ def test_closed_world_refuses_use():
 
 
 @pytest.mark.parametrize('display,message', [(None, 'DISPLAY is not set'),
-                                             (':87', 'cannot connect to the X display DISPLAY=:87')])
+                                             pytest.param(':87', 'cannot connect to the X display DISPLAY=:87',
+                                                          marks=NEEDS_LIBX11)])
 def test_a_gui_world_without_a_display_raises_instead_of_ending_the_process(monkeypatch, display, message):
     monkeypatch.delenv('DISPLAY', raising=False)
     if display:

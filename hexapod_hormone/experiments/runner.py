@@ -24,6 +24,7 @@ import numpy as np
 from ..core.config import from_flat
 from .closed_loop import COLUMNS, ClosedLoop
 from .metrics import Trajectory, compute_metrics
+from .scenarios import GRAPH_ONLY_KEYS
 
 CSV_FORMAT = '%.7g'
 GIF_FRAME_PERIOD = 1.0        # s of simulated time between GIF frames
@@ -107,10 +108,21 @@ def _finished_doc(out, spec):
         return None
 
 
+# Config keys that do not change what a run computes: whether a window showed it, and the ROS
+# graph's own keys (cpu_idle_poll came after runs made without it: it must not orphan them).
+NOT_RUN_IDENTITY = ('gui', *GRAPH_ONLY_KEYS)
+
+
+def _identity(config):
+    """The config as far as it makes a run what it is."""
+    return {k: v for k, v in (config or {}).items() if k not in NOT_RUN_IDENTITY}
+
+
 def differences(doc, spec):
-    """What a finished run's JSON ``doc`` differs in from ``spec``: 'duration' and config keys."""
-    old = doc.get('config') or {}
-    keys = sorted(k for k in set(old) | set(spec.config) if old.get(k) != spec.config.get(k))
+    """What a finished run's JSON ``doc`` differs in from ``spec``: 'duration' and config keys
+    (not those of NOT_RUN_IDENTITY)."""
+    old, new = _identity(doc.get('config')), _identity(spec.config)
+    keys = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
     return (['duration'] if doc.get('duration') != spec.duration else []) + keys
 
 
@@ -128,7 +140,7 @@ def conflicts(specs, out):
 def _variant(duration, config):
     """What the runs of one scenario x mechanism share to be summarised together: the duration and
     the config apart from the seed."""
-    return duration, json.dumps({k: v for k, v in (config or {}).items() if k != 'seed'}, sort_keys=True)
+    return duration, json.dumps({k: v for k, v in _identity(config).items() if k != 'seed'}, sort_keys=True)
 
 
 def select_runs(docs, specs):

@@ -83,6 +83,10 @@ def damage_schedule(scenario, damage_at):
     return f'{seconds_text(damage_at)}:{",".join(scenario.damaged_legs)}' if scenario.damaged else ''
 
 
+# Keys of the ROS graph that the in-process closed loop does not use.
+GRAPH_ONLY_KEYS = ('timing', 'cpu_idle_poll')
+
+
 def check_timing(duration, damage_at, control_period, damaged):
     """ValueError unless the run records at least two steps (at most MAX_STEPS) and the damage falls
     on a recorded one."""
@@ -178,6 +182,10 @@ def build_runs(command, mechanisms, repeats=None, duration=DEFAULT_DURATION, dam
     reserved = {'mechanism', 'seed', 'damage.schedule'} & (set(grid))
     if reserved:
         raise ValueError(f'--set {sorted(reserved)[0]}: set by the scenario; use --mechanism/--seed/--damage-at')
+    graph_only = sorted(set(GRAPH_ONLY_KEYS) & set(grid))
+    if graph_only:
+        raise ValueError(f'--set {graph_only[0]}: only the ROS graph uses it (scripts/launch.sh --set); the runner\'s '
+                         'closed loop is one process, stepped as lock-step steps the graph')
     base = load_config(config_path)
     runs = []
     for name in names:
