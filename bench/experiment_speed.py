@@ -136,11 +136,18 @@ def main(argv=None):
     parser.add_argument('--chunk', type=float, default=1.0, help='simulated seconds per A or B chunk')
     parser.add_argument('--mechanism', default='iahm', help='mechanism of part 1')
     parser.add_argument('--all-durations', default='10,30',
-                        help='D1,D2: s per run of the two reduced "all" runs ("" skips part 2)')
+                        help='s per run of "all", comma-separated: two short ones are measured and extrapolated to '
+                             '300 s, any other list is measured only (300: the real one; "" skips part 2)')
     parser.add_argument('--all-mechanisms', default='ahm,iahm', help='mechanisms of "all" (40 runs for ahm,iahm)')
     parser.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
     parser.add_argument('--from-results', type=Path, default=None, help='a finished full run to sum up')
     args = parser.parse_args(argv)
+    try:
+        durations = [float(d) for d in args.all_durations.split(',')] if args.all_durations else []
+    except ValueError:
+        durations = [0.0]
+    if durations and (len(set(durations)) != len(durations) or min(durations) <= 0):
+        parser.error(f'--all-durations {args.all_durations}: distinct positive durations, e.g. 10,30')
 
     raw_ms, readout_ms, closed_ms, ratios, config = overhead(args.mechanism, args.seconds, args.chunk)
     print(f'[1] {args.mechanism}, physics step {config.physics_dt * 1000:.3f} ms ({config.sim.substeps} substeps '
@@ -158,7 +165,6 @@ def main(argv=None):
 
     if args.all_durations:
         mechanisms = tuple(args.all_mechanisms.split(','))
-        durations = [float(d) for d in args.all_durations.split(',')]
         measured = [all_wall_time(d, mechanisms, args.jobs) for d in durations]
         for d, (w, n, r) in zip(durations, measured):
             print(f'[2] "all" ({"+".join(mechanisms)}): {n} runs x {d:g} s on {args.jobs} processes: wall {w:.1f} s '

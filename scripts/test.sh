@@ -8,7 +8,8 @@ cd "$here"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 # Graph tests use ROS_DOMAIN_ID + 1 .. + 9, one domain per graph they start. Without a ROS_DOMAIN_ID
 # the run takes one of the 22 blocks 10, 20, .. 220 that no other test run on this machine holds: a
-# lock file per block in TMPDIR, held (fd 9) while this script, pytest and the nodes it starts live.
+# lock file per block in TMPDIR, held (fd 9) while this script and pytest live (the node processes
+# pytest starts do not inherit it).
 if [ -z "${ROS_DOMAIN_ID:-}" ]; then
   first=$(( $$ % 22 )) ROS_DOMAIN_ID=""
   if command -v flock >/dev/null; then
@@ -16,7 +17,7 @@ if [ -z "${ROS_DOMAIN_ID:-}" ]; then
       base=$(( 10 * ((first + i) % 22) + 10 ))
       lock="${TMPDIR:-/tmp}/hexapod_hormone_domains_$base.lock"
       { [ -w "$lock" ] || { [ ! -e "$lock" ] && [ -w "${TMPDIR:-/tmp}" ]; }; } || continue
-      exec 9>>"$lock"
+      { exec 9>>"$lock"; } 2>/dev/null || continue   # e.g. another user's file under protected_regular
       if flock -n 9; then ROS_DOMAIN_ID=$base; break; fi
       exec 9>&-
     done
