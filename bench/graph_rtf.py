@@ -3,7 +3,7 @@
 - lock-step real-time factor of the nine nodes (sim, six CPGs, gland, damage injector) over
   --seconds of sim time (target >= 10, aim 20), from /clock samples that a probe takes only at the
   start, the end and a few times between (no standing extra reader); run with the shipped
-  parameters, then with ``cpu_idle_poll:=off`` (idle CPUs left to halt), then shipped again, and
+  parameters, then with ``cpu_idle_poll:=never`` (idle CPUs left to halt), then shipped again, and
   the ratio of the two shipped runs' mean to the other (see hexapod_hormone/nodes/idle_poll.py); the same with
   scripts/launch.sh's recorder attached (it subscribes to 28 topics), from two /clock samples
   taken once the record has its first row and once it reaches 90 % of the run, with how far the
@@ -167,7 +167,7 @@ def main():
     domain = int(os.environ.get('ROS_DOMAIN_ID', '0')) + 5
     with tempfile.TemporaryDirectory() as tmp:
         nine_rtf, nine_rss, latency = nine_nodes(options.seconds, domain)
-        halting_rtf, _, halting_latency = nine_nodes(options.seconds, domain, ('-p', 'cpu_idle_poll:=off'))
+        halting_rtf, _, halting_latency = nine_nodes(options.seconds, domain, ('-p', 'cpu_idle_poll:=never'))
         again_rtf, _, _ = nine_nodes(options.seconds, domain)
         graph_rtf, lag, tail, peak, _ = graph_run(Path(tmp) / 'lockstep', options.seconds, 'lockstep')
         config = load_config()   # the sim node's World: no joint-power readout (no topic carries it)
@@ -181,10 +181,10 @@ def main():
                          r'(\d+) periods missed',
                          rt_graph.log('hexapod_sim'))
     print(f'lock-step, nine nodes:      {options.seconds:.0f} s sim, RTF {nine_rtf:.1f} (target >= 10, aim 20)')
-    print(f'  cpu_idle_poll:=off (idle CPUs halt), between two runs with the shipped parameters: RTF '
-          f'{halting_rtf:.1f}, against {nine_rtf:.1f} and {again_rtf:.1f}: shipped / off = '
+    print(f'  cpu_idle_poll:=never (idle CPUs halt), between two runs with the shipped parameters: RTF '
+          f'{halting_rtf:.1f}, against {nine_rtf:.1f} and {again_rtf:.1f}: shipped / never = '
           f'{(nine_rtf + again_rtf) / 2 / halting_rtf:.2f} (CPU latency limit in effect: {_limit(latency)} shipped, '
-          f'{_limit(halting_latency)} off)')
+          f'{_limit(halting_latency)} never)')
     print(f'lock-step, launch.sh graph: RTF {graph_rtf:.1f} (nine nodes + recorder, /clock from the first recorded row '
           f'to 90 %; the record then trailed /clock by {lag:.1f} s; {tail:.1f} s from the last row to the end: '
           'stopping the nodes, drawing the summary)')

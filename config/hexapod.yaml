@@ -11,7 +11,7 @@
     seed: 0
     gui: false                 # sim node: true opens the PyBullet window
     cpu_idle_poll: auto        # sim node, lock-step: keep idle CPUs polling while the run goes on (a PM QoS
-                               # request, needs root): auto = on a haltpoll KVM guest | on | off
+                               # request, needs root): auto = on a haltpoll KVM guest | always | never
     cpg:
       self_weight: 1.4
       cross_weight: 0.18

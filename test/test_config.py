@@ -120,3 +120,9 @@ def test_derived_values():
     assert config.position_gain == 0.1      # exactly PyBullet's default gain, so 1/240 s runs are unchanged
     assert config.receptor_schedule == 'always'
     assert Config(mechanism='iahm').receptor_schedule == 'round_robin'
+
+
+@pytest.mark.parametrize('key,choice', [(key, choice) for key, spec in field_specs().items() for choice in spec[4] or ()])
+def test_every_choice_is_a_string_to_yaml(key, choice):
+    """``-p key:=choice`` and the parameters file are YAML: on, off, yes, no would arrive as booleans."""
+    assert yaml.safe_load(choice) == choice

@@ -251,7 +251,7 @@ def test_gif_of_one_run_is_written_and_small(tmp_path):
     (['sweep', '--set', 'hormone.gamma=0.001', '--damage-at', '1'], 'sweep --scenario walk has no damage'),
     (['damage', '--duration', '3', '--damage-at', 'nan'], '--damage-at nan s must be inside the run'),
     (['damage', '--duration', '3', '--damage-at', '-1'], '--damage-at -1 s must be inside the run'),   # not schedule text
-    (['walk', '--set', 'cpu_idle_poll=on'], '--set cpu_idle_poll: only the ROS graph uses it'),
+    (['walk', '--set', 'cpu_idle_poll=always'], '--set cpu_idle_poll: only the ROS graph uses it'),
     (['sweep', '--set', 'timing=lockstep,realtime'], '--set timing: only the ROS graph uses it'),
 ])
 def test_bad_input_exits_2_with_a_message_and_writes_nothing(tmp_path, capsys, args, message):

@@ -415,9 +415,9 @@ def test_a_late_recorder_writes_a_scheduled_damage_from_its_step_whatever_the_or
     ('lockstep', 'auto', 'haltpoll', True),
     ('lockstep', 'auto', 'intel_idle', False),
     ('lockstep', 'auto', '', False),             # no cpuidle driver to read (not Linux, no sysfs)
-    ('lockstep', 'on', 'intel_idle', True),
-    ('lockstep', 'off', 'haltpoll', False),
-    ('realtime', 'on', 'haltpoll', False),       # it idles most of each period
+    ('lockstep', 'always', 'intel_idle', True),
+    ('lockstep', 'never', 'haltpoll', False),
+    ('realtime', 'always', 'haltpoll', False),       # it idles most of each period
 ])
 def test_idle_poll_is_wanted_in_lockstep_where_the_mode_and_the_cpuidle_driver_say_so(timing, mode, driver, wanted):
     config = Config().replace({'timing': timing, 'cpu_idle_poll': mode})

@@ -118,8 +118,8 @@ class Config:
     cpu_idle_poll: str = _f('auto', 'lock-step only: while the run goes on, the sim node keeps idle CPUs polling '
                             'instead of halting (a PM QoS CPU latency request of 0 us on /dev/cpu_dma_latency: '
                             'machine-wide, needs root), so the message chain does not wait for halted CPUs to wake; '
-                            'auto = where the cpuidle driver is haltpoll (a KVM guest), on = wherever it can, '
-                            'off = never', choices=('auto', 'on', 'off'))
+                            'auto = where the cpuidle driver is haltpoll (a KVM guest), always = wherever it can, '
+                            'never (no on/off: YAML reads those as booleans)', choices=('auto', 'always', 'never'))
     cpg: CpgConfig = field(default_factory=CpgConfig)
     hormone: HormoneConfig = field(default_factory=HormoneConfig)
     receptors: ReceptorConfig = field(default_factory=ReceptorConfig)

@@ -10,8 +10,8 @@ machine-wide, the kernel honours it while the file stays open and drops it when 
 however it ends, and making it needs root (or a udev rule granting the device).
 
 ``cpu_idle_poll``: ``auto`` (default) requests it only where the cpuidle driver is ``haltpoll``;
-``on`` wherever the device can be written (on bare metal polling cores cost power and can cost the
-busy core its turbo headroom); ``off`` never. Real-time mode never requests it: it idles most of
+``always`` wherever the device can be written (on bare metal polling cores cost power and can cost the
+busy core its turbo headroom); ``never`` never. Real-time mode never requests it: it idles most of
 each period.
 """
 import os
@@ -36,8 +36,8 @@ def wanted(config, driver):
     whose cpuidle driver is ``driver``."""
     if config.timing != 'lockstep':
         return False, 'real-time mode'
-    if config.cpu_idle_poll == 'off':
-        return False, 'cpu_idle_poll is off'
+    if config.cpu_idle_poll == 'never':
+        return False, 'cpu_idle_poll is never'
     if config.cpu_idle_poll == 'auto' and driver != 'haltpoll':
         return False, (f'cpu_idle_poll auto, and the cpuidle driver is {driver or "not known"}, not haltpoll '
                        '(idle CPUs do not halt at once here)')
