@@ -306,7 +306,8 @@ ROS_NODE_KEYS = ('use_sim_time', 'start_type_description_service', 'leg')
 def load_config(path=None, overrides=None):
     """Load the ROS parameters YAML at ``path`` (default: the shipped one), then ``overrides``.
 
-    The file has shared keys under ``/**`` and node keys under node names (``hexapod_sim``, ...);
+    The file has shared keys under ``/**`` and may have node keys under node names (``hexapod_sim``,
+    ...; the shipped file has none: rcl applies those after a command line's ``-p``, which they would beat);
     all of them are keys of the one :class:`Config`, merged in file order. A ``ros2 param dump`` of
     one node (a single ``/<node>`` section) is a valid file too.
     """
