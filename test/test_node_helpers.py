@@ -13,6 +13,7 @@ from builtin_interfaces.msg import Time
 import rclpy
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool
 
 from graph_harness import new_domain
 from hexapod_hormone.core.config import Config
@@ -23,6 +24,7 @@ from hexapod_hormone.nodes.entry import parameter_argument
 from hexapod_hormone.nodes.params import ConfigParameters, StartupError, select_keys
 from hexapod_hormone.nodes.interface import MAX_STEPS_AHEAD, command_offset, parse_command, stamp
 from hexapod_hormone.nodes.recorder import MAX_LAG, Recorder
+from hexapod_hormone.nodes import sim_node
 from hexapod_hormone.nodes.sim_node import body_twist
 from hexapod_hormone.nodes import idle_poll
 from hexapod_hormone.nodes.idle_poll import IdlePollRequest
@@ -450,3 +452,25 @@ def test_an_idle_poll_request_that_cannot_be_made_says_why_and_changes_nothing(t
     request = IdlePollRequest(device=path)
     assert not request.held and 'No such file or directory' in request.problem
     assert not os.path.exists(path) and idle_poll.current_limit(path) is None
+
+
+def test_a_resume_takes_the_idle_poll_request_only_once_the_run_has_started(tmp_path, monkeypatch):
+    """A pause / resume while the sim still waits for the graph left the request held, and nothing
+    dropped it while the graph stayed incomplete."""
+    device = tmp_path / 'cpu_dma_latency'
+    device.write_bytes(b'')
+    monkeypatch.setattr(sim_node, 'IdlePollRequest', lambda: IdlePollRequest(device=str(device)))
+    logger = types.SimpleNamespace(info=lambda text: None)
+    node = types.SimpleNamespace(lockstep=True, paused=False, accepting=False, idle_poll=True, idle_request=None,
+                                 idle_poll_logged=False, obs=types.SimpleNamespace(t=0.0),
+                                 get_logger=lambda: logger, _step_if_complete=lambda: None)
+    node._poll_idle_cpus = types.MethodType(sim_node.SimNode._poll_idle_cpus, node)
+    for data in (True, False):
+        sim_node.SimNode._on_pause(node, SetBool.Request(data=data), SetBool.Response())
+    assert node.idle_request is None                      # still waiting for the graph
+    node.accepting = True                                 # the run has started
+    for data in (True, False):
+        sim_node.SimNode._on_pause(node, SetBool.Request(data=data), SetBool.Response())
+    assert node.idle_request is not None and node.idle_request.held
+    sim_node.SimNode._on_pause(node, SetBool.Request(data=True), SetBool.Response())
+    assert node.idle_request is None

@@ -353,7 +353,9 @@ class SimNode(Node):
     def _on_pause(self, request, response):
         was = self.paused
         self.paused = bool(request.data)
-        self._poll_idle_cpus(self.lockstep and not self.paused)   # a paused graph idles: let CPUs halt
+        # a paused graph idles: let CPUs halt; and a resume before the run started (or in a reset's
+        # grace period) leaves them to the first step
+        self._poll_idle_cpus(self.lockstep and not self.paused and self.accepting)
         response.success = True
         response.message = (f'{"paused" if self.paused else "running"}'
                             f'{" (unchanged)" if was == self.paused else ""} at t = {self.obs.t:.1f} s')
