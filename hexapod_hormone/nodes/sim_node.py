@@ -28,8 +28,8 @@ from ..core.legs import ALL_JOINTS, LEGS
 from . import interface as ifc
 from .damage_hold import DamageHold
 from .entry import run
-from .params import ConfigParameters, StartupError
 from .idle_poll import IdlePollRequest, cpuidle_driver, wanted
+from .params import ConfigParameters, StartupError
 
 WAIT_WARNING_S = 1.0      # hold this long before naming the missing legs
 STARTUP_SETTLE_S = 0.5    # lock-step: once every chain endpoint exists, let observers match too
@@ -137,7 +137,7 @@ class SimNode(Node):
         self._wait_from_now()
         if not grace:
             self.accepting = True
-            self._poll_idle_cpus(self.lockstep and not self.paused)
+            self._poll_idle_cpus(not self.paused)
             self._publish(obs)
             return
         self.accepting = False
@@ -152,8 +152,7 @@ class SimNode(Node):
         self._publish(self.obs)
 
     def _step(self):
-        if self.idle_poll and self.idle_request is None and self.lockstep:
-            self._poll_idle_cpus(True)    # again, after a hold
+        self._poll_idle_cpus(True)    # again, after a hold
         self.obs = self.world.step(self.targets)
         self.arrived.clear()
         for leg, (i, targets) in self.early.pop(self.obs.step, {}).items():   # CPGs ahead (_step_offset)
@@ -332,8 +331,8 @@ class SimNode(Node):
         return response
 
     def _poll_idle_cpus(self, on):
-        """Take the idle-poll request (lock-step running, if ``cpu_idle_poll`` wants it) or drop it
-        (paused, held up, stopping). A request the kernel refuses is not tried again."""
+        """Take the idle-poll request (the run goes on, if ``cpu_idle_poll`` wants it: never in real-time
+        mode) or drop it (paused, held up, stopping). A request the kernel refuses is not tried again."""
         if on and self.idle_poll and self.idle_request is None:
             request = IdlePollRequest()
             if not request.held:
@@ -355,7 +354,7 @@ class SimNode(Node):
         self.paused = bool(request.data)
         # a paused graph idles: let CPUs halt; and a resume before the run started (or in a reset's
         # grace period) leaves them to the first step
-        self._poll_idle_cpus(self.lockstep and not self.paused and self.accepting)
+        self._poll_idle_cpus(not self.paused and self.accepting)
         response.success = True
         response.message = (f'{"paused" if self.paused else "running"}'
                             f'{" (unchanged)" if was == self.paused else ""} at t = {self.obs.t:.1f} s')
