@@ -336,6 +336,22 @@ def test_the_lockstep_sim_keeps_idle_cpus_polling_while_it_runs(graph):
     assert idle_poll_requests(sim) == 1
 
 
+def test_cpu_idle_poll_can_be_set_while_the_graph_runs(graph):
+    """``ros2 param set /hexapod_sim cpu_idle_poll never`` drops the request at once, ``auto`` takes it
+    again where it applies; a value that is not a choice is refused and changes nothing."""
+    g, probe = graph
+    sim = g.pid_of('sim_node')
+    try:
+        assert set_parameter(probe, 'hexapod_sim', 'cpu_idle_poll', 'never').successful
+        assert idle_poll_requests(sim) == 0 and 'idle CPUs left alone: cpu_idle_poll is never' in g.log('hexapod_sim')
+        refused = set_parameter(probe, 'hexapod_sim', 'cpu_idle_poll', 'off')
+        assert not refused.successful and 'not one of auto, always, never' in refused.reason
+        assert get_parameter(probe, 'hexapod_sim', 'cpu_idle_poll').string_value == 'never'
+    finally:
+        assert set_parameter(probe, 'hexapod_sim', 'cpu_idle_poll', 'auto').successful
+    assert idle_poll_requests(sim) == int(expected_idle_poll())
+
+
 def test_reset_restarts_sim_time_and_hormone(graph):
     _, probe = graph
     odom = probe.collect(Odometry, '/hexapod/odom', VOLATILE)

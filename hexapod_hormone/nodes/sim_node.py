@@ -47,7 +47,8 @@ class SimNode(Node):
     def __init__(self):
         super().__init__(ifc.SIM_NODE)
         self.params = ConfigParameters(self, ('mechanism', 'timing', 'control_period', 'seed', 'gui',
-                                              'cpu_idle_poll', 'sim.', 'damage.'))
+                                              'cpu_idle_poll', 'sim.', 'damage.'),
+                                       writable=('cpu_idle_poll',), on_change=self._on_config)
         config = self.params.config
         from ..sim.display import display_problem
         from ..sim.world import World
@@ -348,6 +349,16 @@ class SimNode(Node):
         elif not on and self.idle_request is not None:
             self.idle_request.release()
             self.idle_request = None
+
+    def _on_config(self, config, changed):
+        """``ros2 param set /hexapod_sim cpu_idle_poll ...``: take or drop the request at once (one
+        refused before is tried again)."""
+        self.idle_poll, why_not = wanted(config, cpuidle_driver())
+        self.idle_poll_logged = False
+        if not self.idle_poll:
+            self._poll_idle_cpus(False)
+            self.get_logger().info(f'idle CPUs left alone: {why_not}')
+        self._poll_idle_cpus(not self.paused and self.accepting)
 
     def _on_pause(self, request, response):
         was = self.paused
