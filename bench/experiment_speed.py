@@ -144,9 +144,9 @@ def main(argv=None):
     args = parser.parse_args(argv)
     try:
         durations = [float(d) for d in args.all_durations.split(',')] if args.all_durations else []
+        if durations and (len(set(durations)) != len(durations) or min(durations) <= 0):
+            raise ValueError
     except ValueError:
-        durations = [0.0]
-    if durations and (len(set(durations)) != len(durations) or min(durations) <= 0):
         parser.error(f'--all-durations {args.all_durations}: distinct positive durations, e.g. 10,30')
 
     raw_ms, readout_ms, closed_ms, ratios, config = overhead(args.mechanism, args.seconds, args.chunk)

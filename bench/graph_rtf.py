@@ -32,6 +32,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from hexapod_hormone.core.config import load_config  # noqa: E402
+from hexapod_hormone.core.legs import LEGS  # noqa: E402
 from hexapod_hormone.experiments.closed_loop import ClosedLoop  # noqa: E402
 from hexapod_hormone.nodes import idle_poll  # noqa: E402
 from hexapod_hormone.sim.world import World  # noqa: E402
@@ -121,7 +122,7 @@ def nine_nodes(seconds, domain, sim_args=()):
     (RTF from /clock, peak RSS MB, the CPU wake-up latency limit in effect meanwhile in us, or None
     if it cannot be read)."""
     params = str(ROOT / 'config' / 'hexapod.yaml')
-    commands = [['sim_node', *sim_args], *[['cpg_node', '-p', f'leg:={leg}'] for leg in ('L1', 'L2', 'L3', 'R1', 'R2', 'R3')],
+    commands = [['sim_node', *sim_args], *[['cpg_node', '-p', f'leg:={leg}'] for leg in LEGS],
                 ['hormone_node'], ['damage_injector']]
     procs, probe = [], None
     try:

@@ -16,8 +16,7 @@ if [ -z "${ROS_DOMAIN_ID:-}" ]; then
     for i in $(seq 0 21); do
       base=$(( 10 * ((first + i) % 22) + 10 ))
       lock="${TMPDIR:-/tmp}/hexapod_hormone_domains_$base.lock"
-      { [ -w "$lock" ] || { [ ! -e "$lock" ] && [ -w "${TMPDIR:-/tmp}" ]; }; } || continue
-      { exec 9>>"$lock"; } 2>/dev/null || continue   # e.g. another user's file under protected_regular
+      { exec 9>>"$lock"; } 2>/dev/null || continue   # not writable (another user's file, a read-only TMPDIR)
       if flock -n 9; then ROS_DOMAIN_ID=$base; break; fi
       exec 9>&-
     done

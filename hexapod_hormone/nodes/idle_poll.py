@@ -50,15 +50,13 @@ class IdlePollRequest:
 
     def __init__(self, device=DEVICE):
         self.device, self.fd, self.problem = device, None, ''
+        fd = None
         try:
             fd = os.open(device, os.O_WRONLY | os.O_CLOEXEC)
-        except OSError as exc:
-            self.problem = f'{device}: {exc.strerror}'
-            return
-        try:
             os.write(fd, struct.pack('=i', 0))       # the kernel reads a binary s32 (or a hex string)
         except OSError as exc:
-            os.close(fd)
+            if fd is not None:
+                os.close(fd)
             self.problem = f'{device}: {exc.strerror}'
             return
         self.fd = fd
